@@ -1,0 +1,18 @@
+//! The fjstack contract: the types every role and every bridge agrees on.
+//!
+//! - [`frames`]: phase order, the Park transform and inverter leg states (MODEL.md 2.3-2.4).
+//! - [`params`]: physical and controller parameters, with the paper's values as resolved in
+//!   MODEL.md section 1.
+//! - [`config`]: the checked run configuration and the two shipped profiles.
+//! - [`messages`]: the fixed-size samples the roles exchange.
+//!
+//! No I/O happens here: a bridge to a real drive depends on this crate and nothing else of ours.
+
+pub mod config;
+pub mod frames;
+pub mod messages;
+pub mod params;
+
+pub use config::{Config, ConfigError, Controller, OuterLaw, Profile};
+pub use frames::{Abc, Dq, JointLegs, LegState};
+pub use params::{PlantParams, Rates};

@@ -1,0 +1,147 @@
+//! The fixed-size samples the roles exchange (DESIGN.md section 3).
+//!
+//! Every payload is `#[repr(C)]`, `Copy` and starts with a [`Header`]. Units are SI and
+//! link side unless a field says otherwise; arrays are per joint `[j1, j2]`.
+
+/// Version of the payload layouts below; a consumer ignores any other.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Which role produced a payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum RoleId {
+    /// The emulated robot, motors and inverters.
+    Plant = 1,
+    /// Outer link-position loop.
+    Position = 2,
+    /// Joint-torque loop.
+    Torque = 3,
+    /// Motor-current loop.
+    Current = 4,
+    /// The supervisor.
+    Supervisor = 5,
+}
+
+/// A reference to the sensor sample an output was computed from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(C)]
+pub struct SampleRef {
+    /// Base tick of the sample (simulated clocks) or 0.
+    pub tick: u64,
+    /// CLOCK_MONOTONIC at the sample's publish (ns), 0 in simulated time.
+    pub stamp_ns: u64,
+}
+
+/// Common header of every payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(C)]
+pub struct Header {
+    /// [`PROTOCOL_VERSION`] of the producer.
+    pub protocol: u32,
+    /// [`RoleId`] of the producer, as u32.
+    pub role: u32,
+    /// Per-producer sequence number, from 1.
+    pub seq: u64,
+    /// Base tick this output was computed at (simulated clocks).
+    pub tick: u64,
+    /// CLOCK_MONOTONIC at publish (ns); 0 in simulated time.
+    pub stamp_ns: u64,
+    /// The sensor sample the producer read.
+    pub input: SampleRef,
+    /// The sensor sample at the head of the chain: the one the position loop used for the
+    /// torque setpoint behind this output (equal to `input` for the position loop).
+    pub origin: SampleRef,
+}
+
+impl Header {
+    /// A header for `role`'s `seq`-th output at `tick`, computed from `input` with chain
+    /// origin `origin`.
+    pub fn new(role: RoleId, seq: u64, tick: u64, input: SampleRef, origin: SampleRef) -> Self {
+        Self { protocol: PROTOCOL_VERSION, role: role as u32, seq, tick, stamp_ns: 0, input, origin }
+    }
+
+    /// This header's sample reference (for payloads that are samples themselves).
+    pub fn as_sample(&self) -> SampleRef {
+        SampleRef { tick: self.tick, stamp_ns: self.stamp_ns }
+    }
+}
+
+/// What the plant's sensors read at one sample (MODEL.md 2.5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct SensorSample {
+    /// Common header; `input` and `origin` point at the sample itself.
+    pub header: Header,
+    /// Trajectory time of the sample (s).
+    pub t: f64,
+    /// Link angle q (rad).
+    pub q: [f64; 2],
+    /// Link rate q' (rad/s).
+    pub dq: [f64; 2],
+    /// Link-side motor angle theta (rad).
+    pub theta: [f64; 2],
+    /// Link-side motor rate theta' (rad/s).
+    pub dtheta: [f64; 2],
+    /// Joint torque tau = k (theta - q) (Nm).
+    pub tau: [f64; 2],
+    /// tau' (Nm/s).
+    pub dtau: [f64; 2],
+    /// tau'' (Nm/s2).
+    pub ddtau: [f64; 2],
+    /// d-axis stator current (A).
+    pub i_d: [f64; 2],
+    /// q-axis stator current (A).
+    pub i_q: [f64; 2],
+    /// Electrical rotor angle theta_e = P gamma theta (rad).
+    pub theta_e: [f64; 2],
+}
+
+/// The outer loop's joint-torque command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct TorqueSetpoint {
+    /// Common header.
+    pub header: Header,
+    /// Trajectory time of the sensor sample this was computed from (s).
+    pub sample_t: f64,
+    /// Joint-torque command tau_d (Nm).
+    pub tau_d: [f64; 2],
+    /// 1 where tau_d is at its limit.
+    pub saturated: [u8; 2],
+    /// Explicit padding, zero.
+    pub _pad: [u8; 6],
+}
+
+/// The torque loop's command to the current loop (SPA, SME).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct CurrentSetpoint {
+    /// Common header.
+    pub header: Header,
+    /// q-axis current reference i_q* (A).
+    pub i_q_ref: [f64; 2],
+    /// d-axis current reference i_d* (A).
+    pub i_d_ref: [f64; 2],
+    /// Diagnostic: tau_d as the torque loop received it (Nm).
+    pub tau_d_in: [f64; 2],
+    /// Diagnostic: the shaped torque reference the law tracked (Nm).
+    pub tau_ref: [f64; 2],
+}
+
+/// Switch states for both inverters, held by the plant until the next command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
+pub struct SwitchCommand {
+    /// Common header.
+    pub header: Header,
+    /// Per joint, legs [a, b, c]: +1 upper switch on, -1 lower switch on, 0 open.
+    pub legs: [[i8; 3]; 2],
+    /// Explicit padding, zero.
+    pub _pad: [u8; 2],
+    /// Diagnostic: tau_d as the innermost law's chain received it (Nm).
+    pub tau_d_in: [f64; 2],
+    /// Diagnostic: the torque reference the chain tracked (Nm).
+    pub tau_ref: [f64; 2],
+    /// Diagnostic: the q-current reference the current loop tracked (A); 0 for the ERF.
+    pub i_q_ref: [f64; 2],
+}
