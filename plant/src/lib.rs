@@ -6,6 +6,8 @@
 
 pub mod dynamics;
 pub mod plant;
+pub mod role;
 
 pub use dynamics::{Dynamics, State};
 pub use plant::{Plant, SensorReadings};
+pub use role::PlantRole;

@@ -1,1 +1,50 @@
-fn main(){}
+//! `supervisor`: parse, validate, run. Usage errors exit with 2 and one line on stderr.
+
+use anyhow::Result;
+use clap::Parser;
+use fjstack_supervisor::cli::{Cli, Command, UsageError};
+use fjstack_supervisor::{simulate, summary};
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            let text = e.to_string();
+            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli) {
+        Ok(code) => code,
+        Err(e) if e.downcast_ref::<UsageError>().is_some() => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Sim(args) => {
+            let plan = simulate::plan(&args)?;
+            let report = simulate::execute(&plan)?;
+            print!("{}", summary::render(&report));
+            println!("report: {}", plan.out.join("report.json").display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::CheckConfig(args) => {
+            let config = fjstack_supervisor::cli::load_config(Some(&args.file), args.profile)?;
+            print!("{}", config.to_toml());
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}

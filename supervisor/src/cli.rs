@@ -1,0 +1,137 @@
+//! Command-line interface (clap). Parsing turns text into checked values; a bad value is a
+//! usage error (exit code 2) with a one-line message that names it.
+
+use clap::{Args, Parser, Subcommand};
+use fjstack_contract::{Config, ConfigError, Controller, Profile};
+use std::path::{Path, PathBuf};
+
+/// fjstack supervisor: runs the flexible-joint robot stack and reports on it.
+#[derive(Debug, Parser)]
+#[command(name = "supervisor", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run cases offline, in one process, with the multi-rate semantics of the stack.
+    Sim(SimArgs),
+    /// Validate a configuration file and print the effective configuration.
+    CheckConfig(CheckConfigArgs),
+}
+
+/// Options of `sim`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Preset to start from: default (1/10/20 kHz) or paper (10/20/40 kHz).
+    #[arg(long, value_parser = parse_profile)]
+    pub profile: Option<Profile>,
+    /// Torque controller: spa, erf, sme or all.
+    #[arg(long, default_value = "all", value_parser = parse_controllers)]
+    pub controller: Controllers,
+    /// Joint stiffness in Nm/rad: 10000, 1000, both, or any positive number.
+    #[arg(long, default_value = "both", value_parser = parse_stiffness)]
+    pub stiffness: Stiffnesses,
+    /// TOML file laid over the profile (see config/*.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "fjstack-out")]
+    pub out: PathBuf,
+}
+
+/// Options of `check-config`.
+#[derive(Debug, Args)]
+pub struct CheckConfigArgs {
+    /// The file to check.
+    pub file: PathBuf,
+    /// Preset to lay it over (default: the file's own `profile` key, else default).
+    #[arg(long, value_parser = parse_profile)]
+    pub profile: Option<Profile>,
+}
+
+/// The controllers chosen on the command line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Controllers(pub Vec<Controller>);
+
+/// The stiffnesses chosen on the command line (Nm/rad).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stiffnesses(pub Vec<f64>);
+
+fn parse_profile(s: &str) -> Result<Profile, String> {
+    s.parse()
+}
+
+fn parse_controllers(s: &str) -> Result<Controllers, String> {
+    if s == "all" {
+        return Ok(Controllers(Controller::ALL.to_vec()));
+    }
+    s.parse::<Controller>()
+        .map(|c| Controllers(vec![c]))
+        .map_err(|_| format!("unknown controller '{s}' (expected spa, erf, sme or all)"))
+}
+
+fn parse_stiffness(s: &str) -> Result<Stiffnesses, String> {
+    if s == "both" {
+        return Ok(Stiffnesses(vec![1e4, 1e3]));
+    }
+    match s.parse::<f64>() {
+        Ok(k) if k.is_finite() && k > 0.0 => Ok(Stiffnesses(vec![k])),
+        Ok(_) => Err(format!("stiffness '{s}' must be a positive finite number of Nm/rad")),
+        Err(_) => Err(format!("stiffness '{s}' is not a number (expected 10000, 1000, both or N)")),
+    }
+}
+
+/// A problem with what the user asked for (exit code 2), as opposed to a failure while
+/// doing it.
+#[derive(Debug, thiserror::Error)]
+pub enum UsageError {
+    /// The configuration file could not be read.
+    #[error("cannot read config {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The configuration was refused.
+    #[error("{0}")]
+    Config(#[from] ConfigError),
+}
+
+/// Loads and checks the configuration: `file` (if any) laid over `profile`.
+pub fn load_config(file: Option<&Path>, profile: Option<Profile>) -> Result<Config, UsageError> {
+    match file {
+        None => Ok(Config::preset(profile.unwrap_or(Profile::Default))),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|source| UsageError::Read { path: path.display().to_string(), source })?;
+            Ok(Config::from_toml(&text, &path.display().to_string(), profile)?)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stiffness_values() {
+        assert_eq!(parse_stiffness("both").unwrap().0, vec![1e4, 1e3]);
+        assert_eq!(parse_stiffness("2500").unwrap().0, vec![2500.0]);
+        for bad in ["-1", "0", "abc", "nan", "inf"] {
+            let e = parse_stiffness(bad).unwrap_err();
+            assert!(e.contains(bad), "{e}");
+        }
+    }
+
+    #[test]
+    fn controller_values() {
+        assert_eq!(parse_controllers("all").unwrap().0.len(), 3);
+        assert_eq!(parse_controllers("erf").unwrap().0, vec![Controller::Erf]);
+        assert!(parse_controllers("pid").unwrap_err().contains("pid"));
+    }
+}

@@ -1,0 +1,11 @@
+//! The fjstack supervisor as a library: the offline simulator, the report, the criteria of
+//! MODEL.md section 8, plots and telemetry. The `supervisor` binary is a thin CLI over it.
+
+pub mod cli;
+pub mod criteria;
+pub mod plots;
+pub mod report;
+pub mod sim;
+pub mod simulate;
+pub mod summary;
+pub mod telemetry;

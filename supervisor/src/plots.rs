@@ -1,0 +1,111 @@
+//! Plots of a case as SVG: link angle against reference and link error per joint (the
+//! paper's Figs 4-7), and joint-1 torque against its reference over 1-2 s (Fig 8).
+
+use crate::sim::TelemetryRow;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Why a plot could not be drawn.
+#[derive(Debug, thiserror::Error)]
+#[error("plot {path}: {message}")]
+pub struct PlotError {
+    path: String,
+    message: String,
+}
+
+type Series<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
+
+fn panel(
+    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    title: &str,
+    y_desc: &str,
+    series: &[Series],
+) -> Result<(), String> {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for (_, _, pts) in series {
+        for &(x, y) in pts {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+    }
+    if x0 > x1 {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let pad = ((y1 - y0) * 0.05).max(1e-12);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1.max(x0 + 1e-9), (y0 - pad)..(y1 + pad))
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc(y_desc)
+        .y_label_formatter(&|v| format!("{v:.3e}"))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (name, color, pts) in series {
+        let color = *color;
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color))
+            .map_err(|e| e.to_string())?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.85))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+fn err(path: &Path) -> impl Fn(String) -> PlotError + '_ {
+    move |message| PlotError { path: path.display().to_string(), message }
+}
+
+/// Link angle vs reference (top) and link error (bottom), per joint.
+pub fn tracking(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), PlotError> {
+    let root = SVGBackend::new(path, (1200, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path)(e.to_string()))?;
+    let root = root.titled(title, ("sans-serif", 20)).map_err(|e| err(path)(e.to_string()))?;
+    let areas = root.split_evenly((2, 2));
+    for j in 0..2 {
+        let q: Vec<_> = rows.iter().map(|r| (r.t, r.q[j])).collect();
+        let qd: Vec<_> = rows.iter().map(|r| (r.t, r.q_d[j])).collect();
+        let qe: Vec<_> = rows.iter().map(|r| (r.t, r.q_e()[j])).collect();
+        let n = j + 1;
+        panel(
+            &areas[j],
+            &format!("joint {n}: link angle"),
+            &format!("q{n} [rad]"),
+            &[("q_d", RED, qd), ("q", BLUE, q)],
+        )
+        .map_err(err(path))?;
+        panel(&areas[2 + j], &format!("joint {n}: link error"), &format!("q_e{n} [rad]"), &[
+            ("q - q_d", BLUE, qe),
+        ])
+        .map_err(err(path))?;
+    }
+    root.present().map_err(|e| err(path)(e.to_string()))
+}
+
+/// Joint-1 torque, the setpoint the inner loop received and the shaped reference, on 1-2 s.
+pub fn torque(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), PlotError> {
+    let root = SVGBackend::new(path, (1200, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(path)(e.to_string()))?;
+    let w: Vec<_> = rows.iter().filter(|r| (1.0..=2.0).contains(&r.t)).collect();
+    let pick = |f: fn(&TelemetryRow) -> f64| w.iter().map(|r| (r.t, f(r))).collect::<Vec<_>>();
+    panel(&root, title, "tau1 [Nm]", &[
+        ("tau_d1 (received)", RED, pick(|r| r.tau_d[0])),
+        ("tau_ref1", GREEN, pick(|r| r.tau_ref[0])),
+        ("tau1", BLUE, pick(|r| r.tau[0])),
+    ])
+    .map_err(err(path))?;
+    root.present().map_err(|e| err(path)(e.to_string()))
+}

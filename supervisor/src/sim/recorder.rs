@@ -1,0 +1,180 @@
+//! Tracking figures and decimated telemetry, taken from what the plant sees: the sensor
+//! sample of each base tick and the command applied over it. The same recorder serves every
+//! clock, so offline and lockstep runs are compared on equal terms.
+
+use crate::report::Tracking;
+use fjstack_contract::messages::{SensorSample, SwitchCommand, TorqueSetpoint};
+use fjstack_contract::Config;
+use fjstack_position_loop::Circle;
+use fjstack_runtime::Schedule;
+
+/// One telemetry row (SI units; link side).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TelemetryRow {
+    /// Time (s).
+    pub t: f64,
+    /// Reference link angle q_d (rad).
+    pub q_d: [f64; 2],
+    /// Link angle q (rad).
+    pub q: [f64; 2],
+    /// Joint torque tau (Nm).
+    pub tau: [f64; 2],
+    /// tau_d as the inner loop received it (Nm).
+    pub tau_d: [f64; 2],
+    /// Torque reference the inner law tracked (Nm).
+    pub tau_ref: [f64; 2],
+    /// q current (A).
+    pub i_q: [f64; 2],
+    /// q-current reference (A); 0 for the ERF.
+    pub i_q_ref: [f64; 2],
+    /// d current (A).
+    pub i_d: [f64; 2],
+}
+
+impl TelemetryRow {
+    /// Link error q - q_d (rad).
+    pub fn q_e(&self) -> [f64; 2] {
+        [self.q[0] - self.q_d[0], self.q[1] - self.q_d[1]]
+    }
+}
+
+/// RMS and max of a per-joint signal over a closed time window.
+#[derive(Debug, Clone, Copy)]
+struct Window {
+    lo: f64,
+    hi: f64,
+    sum_sq: [f64; 2],
+    max: [f64; 2],
+    n: u64,
+}
+
+impl Window {
+    fn new(lo: f64, hi: f64) -> Self {
+        Self { lo, hi, sum_sq: [0.0; 2], max: [0.0; 2], n: 0 }
+    }
+    fn add(&mut self, t: f64, v: [f64; 2]) {
+        if t >= self.lo && t <= self.hi {
+            for j in 0..2 {
+                self.sum_sq[j] += v[j] * v[j];
+                self.max[j] = self.max[j].max(v[j].abs());
+            }
+            self.n += 1;
+        }
+    }
+    fn rms(&self) -> [f64; 2] {
+        let n = self.n.max(1) as f64;
+        self.sum_sq.map(|s| (s / n).sqrt())
+    }
+}
+
+/// Accumulates one case's figures tick by tick.
+#[derive(Debug)]
+pub struct Recorder {
+    circle: Circle,
+    every: u64,
+    tau_max: f64,
+    position_period_s: f64,
+    divergence_limit: f64,
+    w1: Window,
+    w2_tau: Window,
+    all: Window,
+    startup: Window,
+    max_iq: [f64; 2],
+    saturated_s: f64,
+    episodes: u64,
+    was_saturated: [bool; 2],
+    diverged: bool,
+    t_end: f64,
+    rows: Vec<TelemetryRow>,
+}
+
+impl Recorder {
+    /// A recorder for a case of `config` under `schedule`.
+    pub fn new(config: &Config, schedule: &Schedule) -> Self {
+        let every = (u64::from(schedule.base_hz) / u64::from(config.sim.telemetry_rate)).max(1);
+        let ticks = schedule.ticks_in(config.sim.duration);
+        Self {
+            circle: Circle::new(config.trajectory.clone(), config.plant.link_length),
+            every,
+            tau_max: config.outer.tau_max,
+            position_period_s: 1.0 / f64::from(config.rates.position),
+            divergence_limit: config.sim.divergence_limit,
+            w1: Window::new(0.5, 4.0),
+            w2_tau: Window::new(1.0, 2.0),
+            all: Window::new(0.0, f64::INFINITY),
+            startup: Window::new(0.0, 0.5),
+            max_iq: [0.0; 2],
+            saturated_s: 0.0,
+            episodes: 0,
+            was_saturated: [false; 2],
+            diverged: false,
+            t_end: 0.0,
+            rows: Vec::with_capacity((ticks / every + 1) as usize),
+        }
+    }
+
+    /// Notes a torque setpoint the position loop published.
+    pub fn on_setpoint(&mut self, sp: &TorqueSetpoint) {
+        for j in 0..2 {
+            let sat = sp.tau_d[j].abs() >= self.tau_max;
+            if sat && sp.sample_t > 0.5 {
+                self.saturated_s += self.position_period_s;
+                if !self.was_saturated[j] {
+                    self.episodes += 1;
+                }
+            }
+            self.was_saturated[j] = sat;
+        }
+    }
+
+    /// Notes a base tick: its sensor sample and the command applied over it. Returns false
+    /// when the run has diverged and should stop.
+    pub fn on_tick(&mut self, s: &SensorSample, cmd: &SwitchCommand) -> bool {
+        let q_d = self.circle.at(s.t).q;
+        let q_e = [s.q[0] - q_d[0], s.q[1] - q_d[1]];
+        let finite = s.q.iter().chain(&s.dq).chain(&s.tau).chain(&s.i_q).all(|v| v.is_finite());
+        if !finite || q_e.iter().any(|e| e.abs() > self.divergence_limit) {
+            self.diverged = true;
+            return false;
+        }
+        self.t_end = s.t;
+        self.w1.add(s.t, q_e);
+        self.all.add(s.t, q_e);
+        self.startup.add(s.t, q_e);
+        self.w2_tau.add(s.t, [s.tau[0] - cmd.tau_d_in[0], s.tau[1] - cmd.tau_d_in[1]]);
+        for j in 0..2 {
+            self.max_iq[j] = self.max_iq[j].max(s.i_q[j].abs());
+        }
+        if s.header.tick % self.every == 0 {
+            self.rows.push(TelemetryRow {
+                t: s.t,
+                q_d,
+                q: s.q,
+                tau: s.tau,
+                tau_d: cmd.tau_d_in,
+                tau_ref: cmd.tau_ref,
+                i_q: s.i_q,
+                i_q_ref: cmd.i_q_ref,
+                i_d: s.i_d,
+            });
+        }
+        true
+    }
+
+    /// The figures and the telemetry.
+    pub fn finish(self) -> (Tracking, Vec<TelemetryRow>) {
+        let tracking = Tracking {
+            rms_qe_w1_rad: self.w1.rms(),
+            max_qe_w1_rad: self.w1.max,
+            startup_max_qe1_rad: self.startup.max[0],
+            rms_tau_err_w2_nm: self.w2_tau.rms(),
+            tau_d_saturated_s: self.saturated_s,
+            diverged: self.diverged,
+            rms_qe_all_rad: self.all.rms(),
+            max_abs_iq_a: self.max_iq,
+            tau_d_saturation_episodes: self.episodes,
+            t_end_s: self.t_end,
+        };
+        (tracking, self.rows)
+    }
+}

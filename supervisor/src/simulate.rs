@@ -1,0 +1,123 @@
+//! The `sim` command: checks every case's configuration first, runs the cases (in parallel,
+//! one per core), then writes the report, telemetry and plots.
+
+use crate::cli::{SimArgs, UsageError};
+use crate::report::{CaseReport, RatesHz, Report, SCHEMA};
+use crate::sim::{run_case, CaseRun};
+use crate::{criteria, plots, telemetry};
+use anyhow::Context;
+use fjstack_contract::{Config, Controller};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// A checked request: every case's configuration has been validated.
+#[derive(Debug, Clone)]
+pub struct SimPlan {
+    /// The configuration before the per-case stiffness.
+    pub config: Config,
+    /// The cases: controller and its configuration (with the case's stiffness).
+    pub cases: Vec<(Controller, Config)>,
+    /// Output directory.
+    pub out: PathBuf,
+}
+
+/// Turns the command line into a plan, or a usage error; nothing is written.
+pub fn plan(args: &SimArgs) -> Result<SimPlan, UsageError> {
+    let config = crate::cli::load_config(args.config.as_deref(), args.profile)?;
+    let mut cases = Vec::new();
+    for &c in &args.controller.0 {
+        for &k in &args.stiffness.0 {
+            cases.push((c, config.with_stiffness(k)?));
+        }
+    }
+    Ok(SimPlan { config, cases, out: args.out.clone() })
+}
+
+/// Runs the cases of a plan, each on its own worker, in plan order in the result.
+pub fn run_cases(plan: &SimPlan) -> Vec<(CaseRun, f64)> {
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(plan.cases.len());
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<(CaseRun, f64)>>> = Mutex::new(vec![None; plan.cases.len()]);
+    std::thread::scope(|s| {
+        for _ in 0..workers.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some((ctrl, cfg)) = plan.cases.get(i) else { break };
+                let start = Instant::now();
+                let run = run_case(cfg, *ctrl);
+                let wall = start.elapsed().as_secs_f64();
+                results.lock().expect("no worker panics while holding the lock")[i] = Some((run, wall));
+            });
+        }
+    });
+    results.into_inner().expect("workers joined").into_iter().flatten().collect()
+}
+
+/// Directory name of a case, relative to the output directory.
+pub fn case_dir(ctrl: Controller, k: f64) -> String {
+    format!("{}-k{}", ctrl.name(), k)
+}
+
+/// Writes a case's telemetry and plots; returns its report entry.
+pub fn write_case(
+    out: &Path,
+    ctrl: Controller,
+    cfg: &Config,
+    run: &CaseRun,
+    wall_s: f64,
+) -> anyhow::Result<CaseReport> {
+    let k = cfg.plant.stiffness[0];
+    let dir = case_dir(ctrl, k);
+    std::fs::create_dir_all(out.join(&dir)).with_context(|| format!("creating {}", out.join(&dir).display()))?;
+    let tele = format!("{dir}/telemetry.csv");
+    std::fs::write(out.join(&tele), telemetry::to_csv(&run.telemetry))
+        .with_context(|| format!("writing {tele}"))?;
+    let title = format!("{} k = {k} Nm/rad ({} profile)", ctrl.name().to_uppercase(), cfg.profile.name());
+    let track = format!("{dir}/tracking.svg");
+    plots::tracking(&out.join(&track), &title, &run.telemetry)?;
+    let torque = format!("{dir}/torque.svg");
+    plots::torque(&out.join(&torque), &format!("{title}: joint-1 torque, 1-2 s"), &run.telemetry)?;
+    let s = &run.schedule;
+    Ok(CaseReport {
+        controller: ctrl.name().into(),
+        stiffness: k,
+        rates_hz: RatesHz {
+            position: s.position_hz(),
+            torque: s.torque_hz(),
+            switching: f64::from(s.base_hz),
+        },
+        tracking: run.tracking.clone(),
+        telemetry: tele,
+        plots: vec![track, torque],
+        wall_s,
+    })
+}
+
+/// Assembles and writes `report.json`.
+pub fn write_report(out: &Path, config: &Config, clock: &str, cases: Vec<CaseReport>) -> anyhow::Result<Report> {
+    let report = Report {
+        schema: SCHEMA.into(),
+        profile: config.profile.name().into(),
+        clock: clock.into(),
+        criteria: criteria::judge(config.profile, &cases),
+        cases,
+        config: serde_json::to_value(config).context("serialising the configuration")?,
+    };
+    let path = out.join("report.json");
+    let text = serde_json::to_string_pretty(&report).context("serialising the report")?;
+    std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+    Ok(report)
+}
+
+/// Runs a plan and writes everything into its output directory.
+pub fn execute(plan: &SimPlan) -> anyhow::Result<Report> {
+    std::fs::create_dir_all(&plan.out).with_context(|| format!("creating {}", plan.out.display()))?;
+    let runs = run_cases(plan);
+    let mut cases = Vec::new();
+    for ((ctrl, cfg), (run, wall)) in plan.cases.iter().zip(&runs) {
+        cases.push(write_case(&plan.out, *ctrl, cfg, run, *wall)?);
+    }
+    write_report(&plan.out, &plan.config, "offline", cases)
+}

@@ -1,0 +1,60 @@
+//! The telemetry recording: CSV (opens in PlotJuggler, Foxglove's CSV import, pandas,
+//! spreadsheets). Numbers are written in Rust's shortest round-trip form, so the same
+//! configuration gives byte-identical files.
+
+use crate::sim::TelemetryRow;
+use std::fmt::Write;
+
+/// Column names, in order.
+pub const COLUMNS: &str = "t_s,q_d1_rad,q_d2_rad,q1_rad,q2_rad,q_e1_rad,q_e2_rad,tau1_nm,tau2_nm,\
+tau_d1_nm,tau_d2_nm,tau_ref1_nm,tau_ref2_nm,i_q1_a,i_q2_a,i_q_ref1_a,i_q_ref2_a,i_d1_a,i_d2_a";
+
+/// The CSV text of a recording.
+pub fn to_csv(rows: &[TelemetryRow]) -> String {
+    let mut s = String::with_capacity(rows.len() * 320 + COLUMNS.len() + 1);
+    s.push_str(COLUMNS);
+    s.push('\n');
+    for r in rows {
+        let e = r.q_e();
+        let fields = [
+            r.t, r.q_d[0], r.q_d[1], r.q[0], r.q[1], e[0], e[1], r.tau[0], r.tau[1], r.tau_d[0],
+            r.tau_d[1], r.tau_ref[0], r.tau_ref[1], r.i_q[0], r.i_q[1], r.i_q_ref[0],
+            r.i_q_ref[1], r.i_d[0], r.i_d[1],
+        ];
+        for (i, v) in fields.iter().enumerate() {
+            if i > 0 {
+                s.push(',');
+            }
+            let _ = write!(s, "{v:e}");
+        }
+        s.push('\n');
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_matches_fields_and_values_round_trip() {
+        let r = TelemetryRow {
+            t: 0.1,
+            q_d: [1.0 / 3.0, 2.0],
+            q: [1e-300, -0.0],
+            tau: [1.5, 2.5],
+            tau_d: [3.0, 4.0],
+            tau_ref: [5.0, 6.0],
+            i_q: [7.0, 8.0],
+            i_q_ref: [9.0, 10.0],
+            i_d: [11.0, 12.0],
+        };
+        let csv = to_csv(&[r]);
+        let mut lines = csv.lines();
+        let n = lines.next().unwrap().split(',').count();
+        let values: Vec<f64> = lines.next().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+        assert_eq!(values.len(), n);
+        assert_eq!(values[1], 1.0 / 3.0);
+        assert_eq!(values[3], 1e-300);
+    }
+}
