@@ -84,7 +84,9 @@ impl FromStr for Controller {
             "spa" => Ok(Self::Spa),
             "erf" => Ok(Self::Erf),
             "sme" => Ok(Self::Sme),
-            _ => Err(format!("unknown controller '{s}' (expected spa, erf or sme)")),
+            _ => Err(format!(
+                "unknown controller '{s}' (expected spa, erf or sme)"
+            )),
         }
     }
 }
@@ -180,11 +182,21 @@ impl Config {
     pub fn preset(profile: Profile) -> Self {
         let base = Self {
             profile,
-            rates: Rates { position: 1000, torque: 10_000, switching: 20_000 },
+            rates: Rates {
+                position: 1000,
+                torque: 10_000,
+                switching: 20_000,
+            },
             plant: PlantParams::paper(),
             trajectory: TrajectoryParams::default(),
-            outer: OuterParams { law: OuterLaw::Deadbeat, ..OuterParams::default() },
-            setpoint: SetpointParams { extrapolate: true, horizon_periods: 2.0 },
+            outer: OuterParams {
+                law: OuterLaw::Deadbeat,
+                ..OuterParams::default()
+            },
+            setpoint: SetpointParams {
+                extrapolate: true,
+                horizon_periods: 2.0,
+            },
             spa: SpaParams::default(),
             erf: ErfParams::default(),
             sme: SmeParams {
@@ -202,9 +214,16 @@ impl Config {
         match profile {
             Profile::Default => base,
             Profile::Paper => Self {
-                rates: Rates { position: 10_000, torque: 20_000, switching: 40_000 },
+                rates: Rates {
+                    position: 10_000,
+                    torque: 20_000,
+                    switching: 40_000,
+                },
                 outer: OuterParams::default(),
-                setpoint: SetpointParams { extrapolate: false, ..base.setpoint },
+                setpoint: SetpointParams {
+                    extrapolate: false,
+                    ..base.setpoint
+                },
                 sme: SmeParams::default(),
                 ..base
             },
@@ -228,15 +247,13 @@ impl Config {
         let overlay: toml::Table = toml::from_str(text).map_err(syntax)?;
         let file_profile = match overlay.get("profile") {
             None => None,
-            Some(v) => Some(
-                v.as_str()
-                    .and_then(|s| s.parse().ok())
-                    .ok_or_else(|| ConfigError::OutOfRange {
-                        key: "profile".into(),
-                        value: v.to_string(),
-                        allowed: "\"default\" or \"paper\"".into(),
-                    })?,
-            ),
+            Some(v) => Some(v.as_str().and_then(|s| s.parse().ok()).ok_or_else(|| {
+                ConfigError::OutOfRange {
+                    key: "profile".into(),
+                    value: v.to_string(),
+                    allowed: "\"default\" or \"paper\"".into(),
+                }
+            })?),
         };
         let profile = profile.or(file_profile).unwrap_or(Profile::Default);
         let mut merged = match toml::Value::try_from(Self::preset(profile)) {
@@ -246,21 +263,28 @@ impl Config {
         merge(&mut merged, overlay);
         merged.insert("profile".into(), toml::Value::String(profile.name().into()));
         // The merged table has no spans: find the offending key in the user's text instead.
-        let config: Self = toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| {
-            let message = e.message().replace('\n', " ").trim().to_owned();
-            let line = message
-                .split('`')
-                .nth(1)
-                .and_then(|key| {
-                    text.lines().position(|l| {
-                        l.trim_start().strip_prefix(key).is_some_and(|r| {
-                            r.trim_start().starts_with('=')
+        let config: Self =
+            toml::Value::Table(merged)
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    let message = e.message().replace('\n', " ").trim().to_owned();
+                    let line = message
+                        .split('`')
+                        .nth(1)
+                        .and_then(|key| {
+                            text.lines().position(|l| {
+                                l.trim_start()
+                                    .strip_prefix(key)
+                                    .is_some_and(|r| r.trim_start().starts_with('='))
+                            })
                         })
-                    })
-                })
-                .map_or(0, |i| i + 1);
-            ConfigError::Syntax { source_name: source_name.to_owned(), line, message }
-        })?;
+                        .map_or(0, |i| i + 1);
+                    ConfigError::Syntax {
+                        source_name: source_name.to_owned(),
+                        line,
+                        message,
+                    }
+                })?;
         config.validate()?;
         Ok(config)
     }
@@ -311,7 +335,12 @@ impl Config {
         c.pos("outer.lowpass", o.lowpass, 10.0);
         c.range("outer.lowpass-ramp", o.lowpass_ramp, 0.0, 100.0);
         c.pos("outer.tau-max", o.tau_max, 1e5);
-        c.range("setpoint.horizon-periods", self.setpoint.horizon_periods, 0.0, 100.0);
+        c.range(
+            "setpoint.horizon-periods",
+            self.setpoint.horizon_periods,
+            0.0,
+            100.0,
+        );
         c.arr_range("spa.damping", &self.spa.damping, 0.0, 10.0);
         c.pos("spa.iq-max", self.spa.iq_max, 1e4);
         let e = &self.erf;
@@ -333,7 +362,12 @@ impl Config {
         let m = &self.sim;
         c.pos("sim.duration", m.duration, 3600.0);
         c.int("sim.rk4-substeps", m.rk4_substeps, 1, 64);
-        c.int("sim.telemetry-rate", m.telemetry_rate, 1, r.switching.max(1));
+        c.int(
+            "sim.telemetry-rate",
+            m.telemetry_rate,
+            1,
+            r.switching.max(1),
+        );
         c.pos("sim.divergence-limit", m.divergence_limit, 100.0);
         c.first.map_or(Ok(()), Err)
     }
@@ -353,7 +387,11 @@ impl Config {
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1
+    text[..offset.min(text.len())]
+        .bytes()
+        .filter(|b| *b == b'\n')
+        .count()
+        + 1
 }
 
 /// Lays `overlay` over `base`, table by table.
@@ -410,7 +448,7 @@ impl Checker {
         }
     }
     fn divides(&mut self, key: &str, v: u32, of_key: &str, of: u32) {
-        if v == 0 || of % v != 0 {
+        if v == 0 || !of.is_multiple_of(v) {
             self.fail(key, v, format!("a divisor of {of_key} = {of}"));
         }
     }
@@ -432,8 +470,12 @@ mod tests {
 
     #[test]
     fn overlay_keeps_preset_values() {
-        let c = Config::from_toml("profile = \"paper\"\n[plant]\ninductance = 6e-3\n", "f", None)
-            .unwrap();
+        let c = Config::from_toml(
+            "profile = \"paper\"\n[plant]\ninductance = 6e-3\n",
+            "f",
+            None,
+        )
+        .unwrap();
         assert_eq!(c.profile, Profile::Paper);
         assert_eq!(c.plant.inductance, 6e-3);
         assert_eq!(c.rates, Config::preset(Profile::Paper).rates);
@@ -445,7 +487,10 @@ mod tests {
     fn unknown_key_is_named_with_its_line() {
         let e = Config::from_toml("[plant]\n\ninductanse = 1.0\n", "cfg.toml", None).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("inductanse") && msg.starts_with("cfg.toml:3:"), "{msg}");
+        assert!(
+            msg.contains("inductanse") && msg.starts_with("cfg.toml:3:"),
+            "{msg}"
+        );
         assert!(!msg.contains('\n'));
     }
 
@@ -462,7 +507,9 @@ mod tests {
         );
         let e = Config::from_toml("[rates]\ntorque = 7000\n", "f", None).unwrap_err();
         assert!(e.to_string().contains("rates.torque = 7000"), "{e}");
-        let e = Config::preset(Profile::Default).with_stiffness(f64::NAN).unwrap_err();
+        let e = Config::preset(Profile::Default)
+            .with_stiffness(f64::NAN)
+            .unwrap_err();
         assert!(e.to_string().contains("plant.stiffness = NaN"), "{e}");
     }
 

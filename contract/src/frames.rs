@@ -33,13 +33,21 @@ impl PhaseAngles {
     /// Phase angles for the electrical angle `theta_e` (rad).
     #[inline]
     pub fn new(theta_e: f64) -> Self {
-        let (s, c) = theta_e.sin_cos();
+        Self::from_sin_cos(theta_e.sin_cos())
+    }
+
+    /// Phase angles from (sin theta_e, cos theta_e).
+    #[inline(always)]
+    pub fn from_sin_cos((s, c): (f64, f64)) -> Self {
         // theta_b = theta_e - 2pi/3, theta_c = theta_e + 2pi/3.
         let cb = c * C120 + s * S120;
         let sb = s * C120 - c * S120;
         let cc = c * C120 - s * S120;
         let sc = s * C120 + c * S120;
-        Self { cos: [c, cb, cc], sin: [s, sb, sc] }
+        Self {
+            cos: [c, cb, cc],
+            sin: [s, sb, sc],
+        }
     }
 
     /// Cosines of the three phase angles.
@@ -54,7 +62,7 @@ impl PhaseAngles {
 }
 
 /// Park transform: phase quantities to (d, q).
-#[inline]
+#[inline(always)]
 pub fn park(x: Abc, ang: &PhaseAngles) -> Dq {
     let [a, b, c] = x.0;
     Dq {
@@ -143,7 +151,10 @@ mod tests {
         for i in 0..100 {
             let theta = -7.0 + 0.1437 * i as f64;
             let ang = PhaseAngles::new(theta);
-            let x = Dq { d: 1.3 - 0.01 * i as f64, q: -0.7 + 0.03 * i as f64 };
+            let x = Dq {
+                d: 1.3 - 0.01 * i as f64,
+                q: -0.7 + 0.03 * i as f64,
+            };
             let back = park(inverse_park(x, &ang), &ang);
             assert!((back.d - x.d).abs() < 1e-12 && (back.q - x.q).abs() < 1e-12);
         }

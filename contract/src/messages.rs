@@ -57,12 +57,23 @@ impl Header {
     /// A header for `role`'s `seq`-th output at `tick`, computed from `input` with chain
     /// origin `origin`.
     pub fn new(role: RoleId, seq: u64, tick: u64, input: SampleRef, origin: SampleRef) -> Self {
-        Self { protocol: PROTOCOL_VERSION, role: role as u32, seq, tick, stamp_ns: 0, input, origin }
+        Self {
+            protocol: PROTOCOL_VERSION,
+            role: role as u32,
+            seq,
+            tick,
+            stamp_ns: 0,
+            input,
+            origin,
+        }
     }
 
     /// This header's sample reference (for payloads that are samples themselves).
     pub fn as_sample(&self) -> SampleRef {
-        SampleRef { tick: self.tick, stamp_ns: self.stamp_ns }
+        SampleRef {
+            tick: self.tick,
+            stamp_ns: self.stamp_ns,
+        }
     }
 }
 

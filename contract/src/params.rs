@@ -114,7 +114,11 @@ pub struct TrajectoryParams {
 
 impl Default for TrajectoryParams {
     fn default() -> Self {
-        Self { period: 4.0, centre: [0.5, 0.5], radius: 0.1 }
+        Self {
+            period: 4.0,
+            centre: [0.5, 0.5],
+            radius: 0.1,
+        }
     }
 }
 
@@ -179,7 +183,10 @@ pub struct SpaParams {
 
 impl Default for SpaParams {
     fn default() -> Self {
-        Self { damping: [0.02, 0.02], iq_max: 60.0 }
+        Self {
+            damping: [0.02, 0.02],
+            iq_max: 60.0,
+        }
     }
 }
 
@@ -207,7 +214,12 @@ pub struct ErfParams {
 
 impl Default for ErfParams {
     fn default() -> Self {
-        Self { c0: 20000.0, c1: 200.0, a_inv_l: 3.84e5, shaping: ShapingParams { omega: 1000.0 } }
+        Self {
+            c0: 20000.0,
+            c1: 200.0,
+            a_inv_l: 3.84e5,
+            shaping: ShapingParams { omega: 1000.0 },
+        }
     }
 }
 
@@ -268,8 +280,13 @@ impl SmeParams {
     pub fn nominal(&self, plant: &PlantParams) -> SmeNominal {
         let kn = self.stiffness_factor * self.k_design;
         let jl = [plant.m11_stretched(), plant.m22()].map(|m| self.link_inertia_factor * m);
-        let bhat = plant.motor_inertia.map(|j| kn / (self.motor_inertia_factor * j));
-        SmeNominal { bhat, ahat: [bhat[0] + kn / jl[0], bhat[1] + kn / jl[1]] }
+        let bhat = plant
+            .motor_inertia
+            .map(|j| kn / (self.motor_inertia_factor * j));
+        SmeNominal {
+            bhat,
+            ahat: [bhat[0] + kn / jl[0], bhat[1] + kn / jl[1]],
+        }
     }
 }
 

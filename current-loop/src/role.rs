@@ -22,14 +22,26 @@ impl CurrentRole {
         let (i_q_ref, i_d_ref) = sp.map_or(([0.0; 2], [0.0; 2]), |c| (c.i_q_ref, c.i_d_ref));
         let mut legs = [[0i8; 3]; 2];
         for j in 0..2 {
-            let i = Dq { d: s.i_d[j], q: s.i_q[j] };
-            let r = Dq { d: i_d_ref[j], q: i_q_ref[j] };
+            let i = Dq {
+                d: s.i_d[j],
+                q: s.i_q[j],
+            };
+            let r = Dq {
+                d: i_d_ref[j],
+                q: i_q_ref[j],
+            };
             legs[j] = self.law.step(i, s.theta_e[j], r).to_wire();
         }
         self.seq += 1;
         let origin = sp.map_or(s.header.as_sample(), |c| c.header.origin);
         SwitchCommand {
-            header: Header::new(RoleId::Current, self.seq, s.header.tick, s.header.as_sample(), origin),
+            header: Header::new(
+                RoleId::Current,
+                self.seq,
+                s.header.tick,
+                s.header.as_sample(),
+                origin,
+            ),
             legs,
             _pad: [0; 2],
             tau_d_in: sp.map_or([0.0; 2], |c| c.tau_d_in),

@@ -9,7 +9,13 @@ use fjstack_contract::JointLegs;
 #[inline]
 pub fn sliding_switch(s: Dq, theta_e: f64) -> JointLegs {
     let omega = inverse_park(s, &PhaseAngles::new(theta_e));
-    JointLegs(omega.0.map(|o| if o >= 0.0 { LegState::Low } else { LegState::High }))
+    JointLegs(omega.0.map(|o| {
+        if o >= 0.0 {
+            LegState::Low
+        } else {
+            LegState::High
+        }
+    }))
 }
 
 /// The current law of eq 5 for one joint: stateless and parameter-free.
@@ -21,7 +27,13 @@ impl SlidingModeCurrent {
     /// tracking `i_ref` (A).
     #[inline]
     pub fn step(&self, i: Dq, theta_e: f64, i_ref: Dq) -> JointLegs {
-        sliding_switch(Dq { d: i.d - i_ref.d, q: i.q - i_ref.q }, theta_e)
+        sliding_switch(
+            Dq {
+                d: i.d - i_ref.d,
+                q: i.q - i_ref.q,
+            },
+            theta_e,
+        )
     }
 }
 
@@ -36,7 +48,10 @@ mod tests {
     #[test]
     fn hand_computed_pair() {
         let legs = SlidingModeCurrent.step(Dq { d: 0.0, q: 0.0 }, 0.0, Dq { d: 0.0, q: 1.0 });
-        assert_eq!(legs, JointLegs([LegState::Low, LegState::High, LegState::Low]));
+        assert_eq!(
+            legs,
+            JointLegs([LegState::Low, LegState::High, LegState::Low])
+        );
         let u = legs.voltage(60.0, &PhaseAngles::new(0.0));
         assert!((u.q - 80.0 * 0.866_025_403_784_438_6).abs() < 1e-9 && (u.d + 40.0).abs() < 1e-9);
     }
@@ -48,7 +63,10 @@ mod tests {
         let u0 = 60.0;
         for i in 0..360 {
             let th = i as f64 * 0.0731;
-            let s = Dq { d: (0.37 * i as f64).sin(), q: (0.11 * i as f64).cos() };
+            let s = Dq {
+                d: (0.37 * i as f64).sin(),
+                q: (0.11 * i as f64).cos(),
+            };
             let legs = sliding_switch(s, th);
             let ang = PhaseAngles::new(th);
             let u = legs.voltage(u0, &ang);

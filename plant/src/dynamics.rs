@@ -25,8 +25,18 @@ impl State {
     pub(crate) fn to_array(self) -> [f64; 12] {
         let s = self;
         [
-            s.q[0], s.q[1], s.dq[0], s.dq[1], s.theta[0], s.theta[1], s.dtheta[0], s.dtheta[1],
-            s.i_d[0], s.i_d[1], s.i_q[0], s.i_q[1],
+            s.q[0],
+            s.q[1],
+            s.dq[0],
+            s.dq[1],
+            s.theta[0],
+            s.theta[1],
+            s.dtheta[0],
+            s.dtheta[1],
+            s.i_d[0],
+            s.i_d[1],
+            s.i_q[0],
+            s.i_q[1],
         ]
     }
 
@@ -69,6 +79,10 @@ pub struct Dynamics {
     m22: f64,
     /// L1^2 (M1 + M2).
     l1sq_m: f64,
+    /// 1 / J per joint.
+    inv_j: [f64; 2],
+    /// 1 / L.
+    inv_l: f64,
 }
 
 impl Dynamics {
@@ -82,6 +96,8 @@ impl Dynamics {
             l1l2m2: l1 * l2 * m2,
             m22: l2 * l2 * m2,
             l1sq_m: l1 * l1 * (m1 + m2),
+            inv_j: p.motor_inertia.map(|j| 1.0 / j),
+            inv_l: 1.0 / p.inductance,
             p,
         }
     }
@@ -109,12 +125,27 @@ impl Dynamics {
     /// Mechanical accelerations; depend on the state only (not on the voltages).
     #[inline]
     pub fn accelerations(&self, x: &State) -> Accelerations {
+        self.accelerations_with(x, x.q[0].sin_cos(), x.q[1].sin_cos())
+    }
+
+    /// [`Self::accelerations`] with (sin, cos) of q1 and q2 supplied.
+    #[inline]
+    fn accelerations_with(
+        &self,
+        x: &State,
+        (s1, c1): (f64, f64),
+        (s2, c2): (f64, f64),
+    ) -> Accelerations {
         let p = &self.p;
-        let (s2, c2) = x.q[1].sin_cos();
         let (m11, m12, m22) = self.mass_matrix(c2);
         let h = self.l1l2m2 * s2;
         let [dq1, dq2] = x.dq;
-        let grav = self.gravity(x.q);
+        let c12 = c1 * c2 - s1 * s2;
+        let g2 = p.link_length[1] * p.link_mass[1] * p.gravity * c12;
+        let grav = [
+            p.link_length[0] * (p.link_mass[0] + p.link_mass[1]) * p.gravity * c1 + g2,
+            g2,
+        ];
         let mut tau = [0.0; 2];
         let mut rhs = [0.0; 2];
         let mut ddtheta = [0.0; 2];
@@ -123,13 +154,15 @@ impl Dynamics {
             tau[j] = p.stiffness[j] * (x.theta[j] - x.q[j]);
             let friction = p.link_viscous[j] * x.dq[j] + p.link_coulomb[j] * sign0(x.dq[j]);
             rhs[j] = tau[j] - (coriolis[j] + grav[j] + friction);
-            ddtheta[j] = (p.gear_ratio[j] * self.kt * x.i_q[j]
-                - tau[j]
-                - p.motor_damping[j] * x.dtheta[j])
-                / p.motor_inertia[j];
+            ddtheta[j] =
+                (p.gear_ratio[j] * self.kt * x.i_q[j] - tau[j] - p.motor_damping[j] * x.dtheta[j])
+                    * self.inv_j[j];
         }
-        let det = m11 * m22 - m12 * m12;
-        let ddq = [(m22 * rhs[0] - m12 * rhs[1]) / det, (m11 * rhs[1] - m12 * rhs[0]) / det];
+        let inv_det = 1.0 / (m11 * m22 - m12 * m12);
+        let ddq = [
+            (m22 * rhs[0] - m12 * rhs[1]) * inv_det,
+            (m11 * rhs[1] - m12 * rhs[0]) * inv_det,
+        ];
         Accelerations { ddq, ddtheta, tau }
     }
 
@@ -139,11 +172,12 @@ impl Dynamics {
         self.p.pole_pairs * self.p.gear_ratio[j] * theta
     }
 
-    /// Stator voltage of joint `j` with `legs` applied and current `i` (for freewheeling).
-    #[inline]
-    fn voltage(&self, legs: &JointLegs, i: Dq, ang: &PhaseAngles) -> Dq {
-        if !legs.is_open() {
-            return legs.voltage(self.u0, ang);
+    /// Stator voltage with pole voltages `poles` applied (`None`: all switches open) and
+    /// current `i` (for freewheeling).
+    #[inline(always)]
+    fn voltage(&self, poles: &Option<Abc>, i: Dq, ang: &PhaseAngles) -> Dq {
+        if let Some(poles) = poles {
+            return park(*poles, ang);
         }
         // All switches open: each phase current flows through the diode that opposes it,
         // clamping the pole to -u0 sign(i_m); with no current the diodes block (valid while
@@ -152,23 +186,61 @@ impl Dynamics {
         park(Abc(iph.map(|i| -self.u0 * sign0(i))), ang)
     }
 
+    /// The pole voltages of a switch state, computed once per step.
+    #[inline]
+    pub(crate) fn drive(&self, legs: &[JointLegs; 2]) -> Drive {
+        Drive(
+            legs.map(|l| {
+                (!l.is_open()).then(|| Abc(l.0.map(|leg| f64::from(leg as i8) * self.u0)))
+            }),
+        )
+    }
+
     /// dx/dt with the switch states `legs` held.
     #[inline]
     pub fn derivative(&self, x: &State, legs: &[JointLegs; 2]) -> State {
+        self.derivative_near(x, &self.drive(legs), &AngleBase::at(self, x))
+    }
+
+    /// The four angles of a state (q1, q2, theta_e1, theta_e2) with their sines and cosines.
+    #[inline]
+    pub(crate) fn angles(&self, x: &State) -> [f64; 4] {
+        [
+            x.q[0],
+            x.q[1],
+            self.electrical_angle(0, x.theta[0]),
+            self.electrical_angle(1, x.theta[1]),
+        ]
+    }
+
+    /// dx/dt, taking the sines and cosines of the state's angles from `base` (a nearby state,
+    /// the start of the RK4 step) by a small rotation.
+    #[inline]
+    pub(crate) fn derivative_near(&self, x: &State, drive: &Drive, base: &AngleBase) -> State {
         let p = &self.p;
-        let a = self.accelerations(x);
-        let mut d = State { q: x.dq, dq: a.ddq, theta: x.dtheta, dtheta: a.ddtheta, ..State::default() };
-        let (r, l) = (p.resistance, p.inductance);
+        let ang = self.angles(x);
+        let a = self.accelerations_with(x, base.0[0].near(ang[0]), base.0[1].near(ang[1]));
+        let mut d = State {
+            q: x.dq,
+            dq: a.ddq,
+            theta: x.dtheta,
+            dtheta: a.ddtheta,
+            ..State::default()
+        };
+        let (r, l, inv_l) = (p.resistance, p.inductance, self.inv_l);
         for j in 0..2 {
-            let ang = PhaseAngles::new(self.electrical_angle(j, x.theta[j]));
+            let ang = PhaseAngles::from_sin_cos(base.0[2 + j].near(ang[2 + j]));
             let we = p.pole_pairs * p.gear_ratio[j] * x.dtheta[j];
-            let i = Dq { d: x.i_d[j], q: x.i_q[j] };
-            if legs[j].is_open() && i.d == 0.0 && i.q == 0.0 {
+            let i = Dq {
+                d: x.i_d[j],
+                q: x.i_q[j],
+            };
+            if drive.0[j].is_none() && i.d == 0.0 && i.q == 0.0 {
                 continue; // blocked diodes: no current, whatever the back-EMF
             }
-            let u = self.voltage(&legs[j], i, &ang);
-            d.i_d[j] = (u.d - r * i.d + we * l * i.q) / l;
-            d.i_q[j] = (u.q - r * i.q - we * l * i.d - we * p.flux_linkage) / l;
+            let u = self.voltage(&drive.0[j], i, &ang);
+            d.i_d[j] = (u.d - r * i.d + we * l * i.q) * inv_l;
+            d.i_q[j] = (u.q - r * i.q - we * l * i.d - we * p.flux_linkage) * inv_l;
         }
         d
     }
@@ -196,6 +268,59 @@ impl Dynamics {
     }
 }
 
+/// An angle with its sine and cosine.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SinCos {
+    x: f64,
+    s: f64,
+    c: f64,
+}
+
+impl SinCos {
+    fn new(x: f64) -> Self {
+        let (s, c) = x.sin_cos();
+        Self { x, s, c }
+    }
+
+    /// (sin y, cos y) for y near x: a rotation by d = y - x with sin d and cos d from their
+    /// Taylor series, which for |d| < 0.02 is exact to double precision (remainder below
+    /// d^9 / 9! < 1e-20). Farther away it falls back to libm. Within one RK4 step the angles
+    /// move by milliradians, so this replaces 16 of every 20 sin/cos evaluations.
+    #[inline(always)]
+    fn near(&self, y: f64) -> (f64, f64) {
+        let d = y - self.x;
+        if d.abs() >= 0.02 {
+            return y.sin_cos();
+        }
+        let d2 = d * d;
+        // Multiplications by reciprocals: a division costs ~10x a multiplication here.
+        const S3: f64 = 1.0 / 6.0;
+        const S5: f64 = 1.0 / 20.0;
+        const S7: f64 = 1.0 / 42.0;
+        const C4: f64 = 1.0 / 12.0;
+        const C6: f64 = 1.0 / 30.0;
+        const C8: f64 = 1.0 / 56.0;
+        let sd = d * (1.0 - d2 * S3 * (1.0 - d2 * S5 * (1.0 - d2 * S7)));
+        let cd = 1.0 - d2 * 0.5 * (1.0 - d2 * C4 * (1.0 - d2 * C6 * (1.0 - d2 * C8)));
+        (self.s * cd + self.c * sd, self.c * cd - self.s * sd)
+    }
+}
+
+/// Pole voltages per joint (V); `None` where all switches are open.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Drive([Option<Abc>; 2]);
+
+/// Sines and cosines of a state's four angles, the base for [`Dynamics::derivative_near`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct AngleBase([SinCos; 4]);
+
+impl AngleBase {
+    #[inline]
+    pub(crate) fn at(d: &Dynamics, x: &State) -> Self {
+        Self(d.angles(x).map(SinCos::new))
+    }
+}
+
 /// sign with sign(0) = 0.
 #[inline]
 fn sign0(v: f64) -> f64 {
@@ -205,5 +330,58 @@ fn sign0(v: f64) -> f64 {
         -1.0
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_matches_libm_near_and_far() {
+        for i in 0..2000 {
+            let x = -300.0 + 0.3 * i as f64;
+            let base = SinCos::new(x);
+            for d in [0.0, 1e-9, -3e-4, 4e-3, -0.0199, 0.05, -1.0] {
+                let (s, c) = base.near(x + d);
+                let (ws, wc) = (x + d).sin_cos();
+                assert!(
+                    (s - ws).abs() < 4e-16 && (c - wc).abs() < 4e-16,
+                    "x {x} d {d}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn derivative_near_equals_exact_derivative() {
+        let p = PlantParams::paper();
+        let dy = Dynamics::new(p);
+        let x0 = State {
+            q: [0.3, 1.2],
+            dq: [0.5, -0.8],
+            theta: [0.31, 1.19],
+            dtheta: [0.2, 0.4],
+            i_d: [0.1, 0.2],
+            i_q: [1.0, -1.0],
+        };
+        let x1 = State {
+            q: [0.3001, 1.1999],
+            theta: [0.31002, 1.19001],
+            ..x0
+        };
+        let legs = [JointLegs::ZERO, JointLegs::OPEN];
+        let a = dy.derivative(&x1, &legs).to_array();
+        let b = dy
+            .derivative_near(&x1, &dy.drive(&legs), &AngleBase::at(&dy, &x0))
+            .to_array();
+        for i in 0..12 {
+            assert!(
+                (a[i] - b[i]).abs() <= 1e-12 * (1.0 + a[i].abs()),
+                "{i}: {} vs {}",
+                a[i],
+                b[i]
+            );
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! The integrated plant: state, fixed-step RK4 with held switch states, and sensors.
 
-use crate::dynamics::{Dynamics, State};
+use crate::dynamics::{AngleBase, Dynamics, State};
 use fjstack_contract::params::{InitialCondition, PlantParams};
 use fjstack_contract::JointLegs;
 
@@ -33,7 +33,11 @@ impl Plant {
     pub fn new(params: PlantParams, q0: [f64; 2]) -> Self {
         let dynamics = Dynamics::new(params);
         let p = dynamics.params();
-        let mut state = State { q: q0, theta: q0, ..State::default() };
+        let mut state = State {
+            q: q0,
+            theta: q0,
+            ..State::default()
+        };
         if p.initial == InitialCondition::Equilibrium {
             let g = dynamics.gravity(q0);
             for j in 0..2 {
@@ -41,12 +45,20 @@ impl Plant {
                 state.i_q[j] = g[j] / p.torque_per_amp(j);
             }
         }
-        Self { dynamics, state, steps: 0 }
+        Self {
+            dynamics,
+            state,
+            steps: 0,
+        }
     }
 
     /// A plant in an arbitrary state.
     pub fn with_state(params: PlantParams, state: State) -> Self {
-        Self { dynamics: Dynamics::new(params), state, steps: 0 }
+        Self {
+            dynamics: Dynamics::new(params),
+            state,
+            steps: 0,
+        }
     }
 
     /// The equations.
@@ -81,7 +93,13 @@ impl Plant {
     }
 
     fn rk4(&mut self, legs: &[JointLegs; 2], h: f64) {
-        let f = |x: &[f64; 12]| self.dynamics.derivative(&State::from_array(x), legs).to_array();
+        let base = AngleBase::at(&self.dynamics, &self.state);
+        let drive = self.dynamics.drive(legs);
+        let f = |x: &[f64; 12]| {
+            self.dynamics
+                .derivative_near(&State::from_array(x), &drive, &base)
+                .to_array()
+        };
         let x0 = self.state.to_array();
         let k1 = f(&x0);
         let k2 = f(&axpy(&x0, 0.5 * h, &k1));

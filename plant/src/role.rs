@@ -18,7 +18,12 @@ pub struct PlantRole {
 impl PlantRole {
     /// A role around `plant` with all inverters open.
     pub fn new(plant: Plant) -> Self {
-        Self { plant, seq: 0, legs: [JointLegs::OPEN; 2], rejected: 0 }
+        Self {
+            plant,
+            seq: 0,
+            legs: [JointLegs::OPEN; 2],
+            rejected: 0,
+        }
     }
 
     /// The plant.
@@ -62,7 +67,12 @@ impl PlantRole {
     /// invalid leg value is refused and the inverters go to their safe state (all open).
     pub fn command(&mut self, c: &SwitchCommand) {
         let decoded = (c.header.protocol == fjstack_contract::messages::PROTOCOL_VERSION)
-            .then(|| Some([JointLegs::from_wire(c.legs[0])?, JointLegs::from_wire(c.legs[1])?]))
+            .then(|| {
+                Some([
+                    JointLegs::from_wire(c.legs[0])?,
+                    JointLegs::from_wire(c.legs[1])?,
+                ])
+            })
             .flatten();
         match decoded {
             Some(l) => self.legs = l,

@@ -6,7 +6,11 @@ use fjstack_contract::JointLegs;
 use fjstack_plant::{Plant, State};
 
 fn lossless() -> PlantParams {
-    PlantParams { resistance: 0.0, motor_damping: [0.0, 0.0], ..PlantParams::paper() }
+    PlantParams {
+        resistance: 0.0,
+        motor_damping: [0.0, 0.0],
+        ..PlantParams::paper()
+    }
 }
 
 fn moving_state() -> State {
@@ -45,7 +49,11 @@ fn energy_is_conserved_without_losses() {
 /// mechanical energy is conserved.
 #[test]
 fn open_inverter_with_zero_current_conserves_mechanical_energy() {
-    let s = State { i_d: [0.0; 2], i_q: [0.0; 2], ..moving_state() };
+    let s = State {
+        i_d: [0.0; 2],
+        i_q: [0.0; 2],
+        ..moving_state()
+    };
     let mut plant = Plant::with_state(lossless(), s);
     let e0 = plant.energy();
     plant.advance(&[JointLegs::OPEN; 2], 1.0, 40_000);
@@ -56,7 +64,10 @@ fn open_inverter_with_zero_current_conserves_mechanical_energy() {
 /// Damping dissipates: with k_w > 0 (and R > 0) the stored energy never increases.
 #[test]
 fn energy_decreases_with_damping() {
-    let p = PlantParams { motor_damping: [1.0, 1.0], ..PlantParams::paper() };
+    let p = PlantParams {
+        motor_damping: [1.0, 1.0],
+        ..PlantParams::paper()
+    };
     let mut plant = Plant::with_state(p, moving_state());
     let mut last = plant.energy();
     let e0 = last;
@@ -83,7 +94,15 @@ fn open_inverter_extinguishes_current() {
 /// every step size.
 fn pattern(k: u64) -> [JointLegs; 2] {
     use LegState::{High as H, Low as L};
-    let states = [[H, L, L], [H, H, L], [L, H, L], [L, H, H], [L, L, H], [H, L, H], [L, L, L]];
+    let states = [
+        [H, L, L],
+        [H, H, L],
+        [L, H, L],
+        [L, H, H],
+        [L, L, H],
+        [H, L, H],
+        [L, L, L],
+    ];
     let a = JointLegs(states[(k / 7 % 7) as usize]);
     let b = JointLegs(states[(k / 3 % 7) as usize]);
     [a, b]
@@ -91,7 +110,10 @@ fn pattern(k: u64) -> [JointLegs; 2] {
 
 fn response(nsub: u32) -> State {
     let q0 = [0.02025, 1.34898];
-    let p = PlantParams { initial: InitialCondition::Equilibrium, ..PlantParams::paper() };
+    let p = PlantParams {
+        initial: InitialCondition::Equilibrium,
+        ..PlantParams::paper()
+    };
     let mut plant = Plant::new(p, q0);
     for k in 0..10_000 {
         plant.advance(&pattern(k), 50e-6, nsub);
@@ -113,8 +135,13 @@ fn step_halving_converges() {
     let d12 = diff(&x1, &x2);
     let d24 = diff(&x2, &x4);
     assert!(d24 < 1e-6, "2 -> 4 substeps moved the angles by {d24} rad");
-    assert!(d24 * 8.0 < d12, "no fourth-order convergence: {d12} then {d24}");
-    let di = (0..2).map(|j| (x2.i_q[j] - x4.i_q[j]).abs()).fold(0.0, f64::max);
+    assert!(
+        d24 * 8.0 < d12,
+        "no fourth-order convergence: {d12} then {d24}"
+    );
+    let di = (0..2)
+        .map(|j| (x2.i_q[j] - x4.i_q[j]).abs())
+        .fold(0.0, f64::max);
     assert!(di < 1e-3, "2 -> 4 substeps moved i_q by {di} A");
 }
 
@@ -122,7 +149,10 @@ fn step_halving_converges() {
 /// and the motor torque balances the spring.
 #[test]
 fn equilibrium_start_is_at_rest() {
-    let p = PlantParams { initial: InitialCondition::Equilibrium, ..PlantParams::paper() };
+    let p = PlantParams {
+        initial: InitialCondition::Equilibrium,
+        ..PlantParams::paper()
+    };
     let plant = Plant::new(p, [0.02025, 1.34898]);
     let s = plant.sense();
     let a = plant.dynamics().accelerations(plant.state());

@@ -33,7 +33,16 @@ impl DeadbeatIsm {
     pub fn new(p: OuterParams, ts: f64) -> Self {
         let alpha = ts / (p.lowpass + ts);
         let kdb = p.m0.map(|m| m / ((1.0 - alpha) * ts));
-        Self { p, ts, alpha, kdb, iq: [0.0; 2], itau: [0.0; 2], tau_1av: [0.0; 2], initial: None }
+        Self {
+            p,
+            ts,
+            alpha,
+            kdb,
+            iq: [0.0; 2],
+            itau: [0.0; 2],
+            tau_1av: [0.0; 2],
+            initial: None,
+        }
     }
 
     /// The deadbeat gain (for tests and reports).
@@ -50,14 +59,17 @@ impl DeadbeatIsm {
         let (qe0, dqe0) = *self.initial.get_or_insert((qe, dqe));
         let mut u = [0.0; 2];
         for j in 0..2 {
-            let sigma = dqe[j] + p.kd[j] * qe[j] + p.kp[j] * self.iq[j]
-                - dqe0[j]
-                - p.kd[j] * qe0[j];
+            let sigma =
+                dqe[j] + p.kd[j] * qe[j] + p.kp[j] * self.iq[j] - dqe0[j] - p.kd[j] * qe0[j];
             let s = sigma + self.itau[j];
             u[j] = self.tau_1av[j] - self.kdb[j] * s;
         }
         let norm = u[0].hypot(u[1]);
-        let tau_1 = if norm <= p.gamma0 { u } else { u.map(|v| p.gamma0 * v / norm) };
+        let tau_1 = if norm <= p.gamma0 {
+            u
+        } else {
+            u.map(|v| p.gamma0 * v / norm)
+        };
         let mut cmd = [0.0; 2];
         for j in 0..2 {
             self.tau_1av[j] += self.alpha * (tau_1[j] - self.tau_1av[j]);
@@ -78,7 +90,12 @@ mod tests {
     use crate::JointReference;
 
     fn input(t: f64, q: [f64; 2], dq: [f64; 2]) -> OuterInput {
-        OuterInput { t, q, dq, reference: JointReference::default() }
+        OuterInput {
+            t,
+            q,
+            dq,
+            reference: JointReference::default(),
+        }
     }
 
     /// Hand-computed: Tp = 1 ms, T = 25 ms, alpha = 1/26, Kdb = diag(2080, 1040).
@@ -111,8 +128,12 @@ mod tests {
             for j in 0..2 {
                 // q(0) = 0 here, q'(0) = (7e-3, 0).
                 let sigma = dq[j] - [7e-3, 0.0][j] + p.kd[j] * q[j] + p.kp[j] * iq[j];
-                let pid = p.m0[j] * (-p.kd[j] * dq[j] - p.kp[j] * q[j]) - p.m0[j] / p.lowpass * sigma;
-                assert!((y.tau_d[j] - pid).abs() < 1e-9 * (1.0 + pid.abs()), "k {k} j {j}");
+                let pid =
+                    p.m0[j] * (-p.kd[j] * dq[j] - p.kp[j] * q[j]) - p.m0[j] / p.lowpass * sigma;
+                assert!(
+                    (y.tau_d[j] - pid).abs() < 1e-9 * (1.0 + pid.abs()),
+                    "k {k} j {j}"
+                );
                 iq[j] += 1e-3 * q[j];
             }
         }

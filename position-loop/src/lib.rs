@@ -37,5 +37,8 @@ pub struct OuterOutput {
 /// Componentwise saturation to +-limit, with the flags.
 pub(crate) fn saturate(v: [f64; 2], limit: f64) -> ([f64; 2], [bool; 2]) {
     let sat = |x: f64| x.clamp(-limit, limit);
-    ([sat(v[0]), sat(v[1])], [v[0].abs() >= limit, v[1].abs() >= limit])
+    (
+        [sat(v[0]), sat(v[1])],
+        [v[0].abs() >= limit, v[1].abs() >= limit],
+    )
 }

@@ -23,7 +23,14 @@ pub struct RelayIsm {
 impl RelayIsm {
     /// A law at rest, sampled every `ts` seconds.
     pub fn new(p: OuterParams, ts: f64) -> Self {
-        Self { p, ts, iq: [0.0; 2], itau: [0.0; 2], tau_1av: [0.0; 2], initial: None }
+        Self {
+            p,
+            ts,
+            iq: [0.0; 2],
+            itau: [0.0; 2],
+            tau_1av: [0.0; 2],
+            initial: None,
+        }
     }
 
     /// One sample.
@@ -35,13 +42,15 @@ impl RelayIsm {
         let (qe0, dqe0) = *self.initial.get_or_insert((qe, dqe));
         let mut s = [0.0; 2];
         for j in 0..2 {
-            s[j] = dqe[j] + p.kd[j] * qe[j] + p.kp[j] * self.iq[j]
-                - dqe0[j]
-                - p.kd[j] * qe0[j]
+            s[j] = dqe[j] + p.kd[j] * qe[j] + p.kp[j] * self.iq[j] - dqe0[j] - p.kd[j] * qe0[j]
                 + self.itau[j];
         }
         let norm = s[0].hypot(s[1]);
-        let tau_1 = if norm > 0.0 { s.map(|v| -p.gamma0 * v / norm) } else { [0.0; 2] };
+        let tau_1 = if norm > 0.0 {
+            s.map(|v| -p.gamma0 * v / norm)
+        } else {
+            [0.0; 2]
+        };
         let t_lp = if p.lowpass_ramp > 0.0 {
             p.lowpass * (x.t / p.lowpass_ramp).min(1.0)
         } else {
@@ -53,8 +62,10 @@ impl RelayIsm {
             self.tau_1av[j] += alpha * (tau_1[j] - self.tau_1av[j]);
             tau_0[j] = p.m0[j] * (r.ddq[j] - p.kd[j] * dqe[j] - p.kp[j] * qe[j]);
         }
-        let (tau_d, saturated) =
-            saturate([tau_0[0] + self.tau_1av[0], tau_0[1] + self.tau_1av[1]], p.tau_max);
+        let (tau_d, saturated) = saturate(
+            [tau_0[0] + self.tau_1av[0], tau_0[1] + self.tau_1av[1]],
+            p.tau_max,
+        );
         for j in 0..2 {
             self.iq[j] += self.ts * qe[j];
             self.itau[j] += self.ts * (tau_1[j] - self.tau_1av[j]) / p.m0[j];
@@ -75,12 +86,20 @@ mod tests {
     #[test]
     fn hand_computed_pair() {
         let mut law = RelayIsm::new(OuterParams::default(), 1e-4);
-        let at = |q| OuterInput { t: 0.0, q, dq: [0.0; 2], reference: JointReference::default() };
+        let at = |q| OuterInput {
+            t: 0.0,
+            q,
+            dq: [0.0; 2],
+            reference: JointReference::default(),
+        };
         assert_eq!(law.step(&at([0.0; 2])).tau_d, [0.0, 0.0]);
         let y = law.step(&at([0.0, 1e-3]));
         let alpha = 1e-4 / 0.0251;
         assert!(y.tau_d[0].abs() < 1e-12);
-        assert!((y.tau_d[1] - (-200.0 * alpha - 0.12)).abs() < 1e-12, "{y:?}");
+        assert!(
+            (y.tau_d[1] - (-200.0 * alpha - 0.12)).abs() < 1e-12,
+            "{y:?}"
+        );
         assert!((y.tau_d[1] + 0.916813).abs() < 1e-6);
     }
 
@@ -88,8 +107,18 @@ mod tests {
     fn saturates_at_tau_max() {
         let mut law = RelayIsm::new(OuterParams::default(), 1e-4);
         let r = JointReference::default();
-        law.step(&OuterInput { t: 0.0, q: [0.0; 2], dq: [0.0; 2], reference: r });
-        let y = law.step(&OuterInput { t: 1e-4, q: [10.0, -10.0], dq: [0.0; 2], reference: r });
+        law.step(&OuterInput {
+            t: 0.0,
+            q: [0.0; 2],
+            dq: [0.0; 2],
+            reference: r,
+        });
+        let y = law.step(&OuterInput {
+            t: 1e-4,
+            q: [10.0, -10.0],
+            dq: [0.0; 2],
+            reference: r,
+        });
         assert_eq!(y.tau_d, [-200.0, 200.0]);
         assert_eq!(y.saturated, [true, true]);
     }

@@ -54,7 +54,12 @@ impl PositionRole {
     /// One period: the setpoint computed from `s`.
     pub fn step(&mut self, s: &SensorSample) -> TorqueSetpoint {
         let reference = self.trajectory.at(s.t);
-        let y = self.law.step(&OuterInput { t: s.t, q: s.q, dq: s.dq, reference });
+        let y = self.law.step(&OuterInput {
+            t: s.t,
+            q: s.q,
+            dq: s.dq,
+            reference,
+        });
         self.seq += 1;
         let input = s.header.as_sample();
         TorqueSetpoint {

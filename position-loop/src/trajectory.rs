@@ -38,6 +38,11 @@ impl Circle {
         Self { p, links }
     }
 
+    /// Reference link angles q_d at time `t` only (cheaper than [`Self::at`]).
+    pub fn angles_at(&self, t: f64) -> [f64; 2] {
+        self.inverse_kinematics(self.cartesian(t).p)
+    }
+
     /// Tip reference at time `t` (s), clamped to [0, period].
     pub fn cartesian(&self, t: f64) -> CartesianReference {
         let w = 2.0 * std::f64::consts::PI / self.p.period;
@@ -51,7 +56,10 @@ impl Circle {
         CartesianReference {
             p: [self.p.centre[0] + r * cp, self.p.centre[1] - r * sp],
             v: [-r * sp * dpsi, -r * cp * dpsi],
-            a: [-r * cp * dpsi * dpsi - r * sp * ddpsi, r * sp * dpsi * dpsi - r * cp * ddpsi],
+            a: [
+                -r * cp * dpsi * dpsi - r * sp * ddpsi,
+                r * sp * dpsi * dpsi - r * cp * ddpsi,
+            ],
         }
     }
 
@@ -69,7 +77,10 @@ impl Circle {
     /// Forward kinematics: tip position at link angles `q`.
     pub fn forward_kinematics(&self, q: [f64; 2]) -> [f64; 2] {
         let [l1, l2] = self.links;
-        [l1 * q[0].cos() + l2 * (q[0] + q[1]).cos(), l1 * q[0].sin() + l2 * (q[0] + q[1]).sin()]
+        [
+            l1 * q[0].cos() + l2 * (q[0] + q[1]).cos(),
+            l1 * q[0].sin() + l2 * (q[0] + q[1]).sin(),
+        ]
     }
 
     /// Joint reference at time `t`: q_d from the IK, q_d' = Ja^-1 v,
@@ -80,10 +91,16 @@ impl Circle {
         let [l1, l2] = self.links;
         let (s1, c1) = q[0].sin_cos();
         let (s12, c12) = (q[0] + q[1]).sin_cos();
-        let ja = [[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]];
+        let ja = [
+            [-l1 * s1 - l2 * s12, -l2 * s12],
+            [l1 * c1 + l2 * c12, l2 * c12],
+        ];
         let det = ja[0][0] * ja[1][1] - ja[0][1] * ja[1][0];
         let solve = |b: [f64; 2]| {
-            [(ja[1][1] * b[0] - ja[0][1] * b[1]) / det, (ja[0][0] * b[1] - ja[1][0] * b[0]) / det]
+            [
+                (ja[1][1] * b[0] - ja[0][1] * b[1]) / det,
+                (ja[0][0] * b[1] - ja[1][0] * b[0]) / det,
+            ]
         };
         let dq = solve(c.v);
         let w12 = dq[0] + dq[1];
@@ -127,8 +144,16 @@ mod tests {
             for j in 0..2 {
                 let fd = (p.q[j] - m.q[j]) / (2.0 * h);
                 let fdd = (p.dq[j] - m.dq[j]) / (2.0 * h);
-                assert!((fd - a.dq[j]).abs() < 1e-6, "t {t} j {j}: {fd} vs {}", a.dq[j]);
-                assert!((fdd - a.ddq[j]).abs() < 1e-6, "t {t} j {j}: {fdd} vs {}", a.ddq[j]);
+                assert!(
+                    (fd - a.dq[j]).abs() < 1e-6,
+                    "t {t} j {j}: {fd} vs {}",
+                    a.dq[j]
+                );
+                assert!(
+                    (fdd - a.ddq[j]).abs() < 1e-6,
+                    "t {t} j {j}: {fdd} vs {}",
+                    a.ddq[j]
+                );
             }
         }
     }

@@ -22,9 +22,16 @@ impl Schedule {
     /// The schedule of `controller` at `rates` (rates are checked to divide each other).
     pub fn new(rates: &Rates, controller: Controller) -> Self {
         let sw = u64::from(rates.switching);
-        let torque =
-            if controller.uses_current_loop() { sw / u64::from(rates.torque) } else { 1 };
-        Self { base_hz: rates.switching, position: sw / u64::from(rates.position), torque }
+        let torque = if controller.uses_current_loop() {
+            sw / u64::from(rates.torque)
+        } else {
+            1
+        };
+        Self {
+            base_hz: rates.switching,
+            position: sw / u64::from(rates.position),
+            torque,
+        }
     }
 
     /// Base tick length (s).
@@ -44,7 +51,7 @@ impl Schedule {
 
     /// Whether a role of period `p` is due at tick `k`.
     pub fn due(k: u64, p: u64) -> bool {
-        k % p == 0
+        k.is_multiple_of(p)
     }
 
     /// Position-loop rate (Hz).
@@ -68,7 +75,10 @@ pub struct Mailbox<T: Copy> {
 
 impl<T: Copy> Default for Mailbox<T> {
     fn default() -> Self {
-        Self { visible: None, in_transit: None }
+        Self {
+            visible: None,
+            in_transit: None,
+        }
     }
 }
 
@@ -102,7 +112,11 @@ mod tests {
 
     #[test]
     fn periods_follow_rates_and_controller() {
-        let r = Rates { position: 1000, torque: 10_000, switching: 20_000 };
+        let r = Rates {
+            position: 1000,
+            torque: 10_000,
+            switching: 20_000,
+        };
         let s = Schedule::new(&r, Controller::Sme);
         assert_eq!((s.position, s.torque), (20, 2));
         assert_eq!(Schedule::new(&r, Controller::Erf).torque, 1);

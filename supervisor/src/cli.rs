@@ -80,8 +80,12 @@ fn parse_stiffness(s: &str) -> Result<Stiffnesses, String> {
     }
     match s.parse::<f64>() {
         Ok(k) if k.is_finite() && k > 0.0 => Ok(Stiffnesses(vec![k])),
-        Ok(_) => Err(format!("stiffness '{s}' must be a positive finite number of Nm/rad")),
-        Err(_) => Err(format!("stiffness '{s}' is not a number (expected 10000, 1000, both or N)")),
+        Ok(_) => Err(format!(
+            "stiffness '{s}' must be a positive finite number of Nm/rad"
+        )),
+        Err(_) => Err(format!(
+            "stiffness '{s}' is not a number (expected 10000, 1000, both or N)"
+        )),
     }
 }
 
@@ -107,9 +111,15 @@ pub fn load_config(file: Option<&Path>, profile: Option<Profile>) -> Result<Conf
     match file {
         None => Ok(Config::preset(profile.unwrap_or(Profile::Default))),
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|source| UsageError::Read { path: path.display().to_string(), source })?;
-            Ok(Config::from_toml(&text, &path.display().to_string(), profile)?)
+            let text = std::fs::read_to_string(path).map_err(|source| UsageError::Read {
+                path: path.display().to_string(),
+                source,
+            })?;
+            Ok(Config::from_toml(
+                &text,
+                &path.display().to_string(),
+                profile,
+            )?)
         }
     }
 }

@@ -39,7 +39,9 @@ const K_HIGH: f64 = 1e4;
 const K_LOW: f64 = 1e3;
 
 fn find<'a>(cases: &'a [CaseReport], ctrl: &str, k: f64) -> Option<&'a CaseReport> {
-    cases.iter().find(|c| c.controller == ctrl && c.stiffness == k)
+    cases
+        .iter()
+        .find(|c| c.controller == ctrl && c.stiffness == k)
 }
 
 struct Judge {
@@ -50,13 +52,19 @@ impl Judge {
     fn push(&mut self, id: &str, claim: &str, result: Option<(bool, String)>, required: bool) {
         let (outcome, detail) = match result {
             None => (Outcome::NotApplicable, "cases not run".to_owned()),
-            Some((ok, d)) if !required => {
-                (Outcome::NotRequired, format!("{} ({d})", if ok { "holds" } else { "does not hold" }))
-            }
+            Some((ok, d)) if !required => (
+                Outcome::NotRequired,
+                format!("{} ({d})", if ok { "holds" } else { "does not hold" }),
+            ),
             Some((true, d)) => (Outcome::Pass, d),
             Some((false, d)) => (Outcome::Fail, d),
         };
-        self.out.push(Verdict { id: id.into(), claim: claim.into(), outcome, detail });
+        self.out.push(Verdict {
+            id: id.into(),
+            claim: claim.into(),
+            outcome,
+            detail,
+        });
     }
 }
 
@@ -77,17 +85,40 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
 
     // A1: no divergence, no saturation after 0.5 s, max |q_e| on W1 < 5e-3 (SPA at 1e4:
     // divergence and saturation only, MODEL.md 10 A1 note).
-    let a1: Vec<_> = [("erf", K_HIGH), ("erf", K_LOW), ("sme", K_HIGH), ("sme", K_LOW), ("spa", K_HIGH)]
-        .iter()
-        .filter_map(|(c, k)| find(cases, c, *k))
-        .map(|c| {
-            let t = &c.tracking;
-            let bounded = c.controller == "spa" || t.max_qe_w1_rad.iter().all(|e| *e < 5e-3);
-            let ok = !t.diverged && t.tau_d_saturated_s == 0.0 && bounded;
-            (ok, format!("{}@{}: max {} sat {}s", c.controller, c.stiffness, fmt2(t.max_qe_w1_rad), t.tau_d_saturated_s))
-        })
-        .collect();
-    let a1 = (!a1.is_empty()).then(|| (a1.iter().all(|x| x.0), a1.iter().map(|x| x.1.clone()).collect::<Vec<_>>().join("; ")));
+    let a1: Vec<_> = [
+        ("erf", K_HIGH),
+        ("erf", K_LOW),
+        ("sme", K_HIGH),
+        ("sme", K_LOW),
+        ("spa", K_HIGH),
+    ]
+    .iter()
+    .filter_map(|(c, k)| find(cases, c, *k))
+    .map(|c| {
+        let t = &c.tracking;
+        let bounded = c.controller == "spa" || t.max_qe_w1_rad.iter().all(|e| *e < 5e-3);
+        let ok = !t.diverged && t.tau_d_saturated_s == 0.0 && bounded;
+        (
+            ok,
+            format!(
+                "{}@{}: max {} sat {:.3}s",
+                c.controller,
+                c.stiffness,
+                fmt2(t.max_qe_w1_rad),
+                t.tau_d_saturated_s
+            ),
+        )
+    })
+    .collect();
+    let a1 = (!a1.is_empty()).then(|| {
+        (
+            a1.iter().all(|x| x.0),
+            a1.iter()
+                .map(|x| x.1.clone())
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+    });
     j.push("A1", "no divergence; no tau_d saturation after 0.5 s; max|q_e| on W1 < 5e-3 rad (ERF, SME; SPA at 1e4: no divergence or saturation)", a1, true);
 
     // A2: RMS q_e on W1 <= 2e-3 for ERF and SME at 1e4.
@@ -96,30 +127,69 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         .filter_map(|c| find(cases, c, K_HIGH))
         .map(|c| {
             let r = c.tracking.rms_qe_w1_rad;
-            (r.iter().all(|e| *e <= 2e-3), format!("{} {} <= 2e-3", c.controller, fmt2(r)))
+            (
+                r.iter().all(|e| *e <= 2e-3),
+                format!("{} {} <= 2e-3", c.controller, fmt2(r)),
+            )
         })
         .collect();
-    let a2 = (!a2.is_empty()).then(|| (a2.iter().all(|x| x.0), a2.iter().map(|x| x.1.clone()).collect::<Vec<_>>().join("; ")));
-    j.push("A2", "k = 1e4: RMS q_e on W1 <= 2e-3 rad per joint (ERF, SME)", a2, true);
+    let a2 = (!a2.is_empty()).then(|| {
+        (
+            a2.iter().all(|x| x.0),
+            a2.iter()
+                .map(|x| x.1.clone())
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+    });
+    j.push(
+        "A2",
+        "k = 1e4: RMS q_e on W1 <= 2e-3 rad per joint (ERF, SME)",
+        a2,
+        true,
+    );
 
     let ratio = |a: &CaseReport, b: &CaseReport| {
         let (x, y) = (a.tracking.rms_qe_w1_rad, b.tracking.rms_qe_w1_rad);
         [x[0] / y[0], x[1] / y[1]]
     };
     // A3: SPA / ERF <= 4 at 1e4.
-    let a3 = find(cases, "spa", K_HIGH).zip(find(cases, "erf", K_HIGH)).map(|(s, e)| {
-        let r = ratio(s, e);
-        (r.iter().all(|v| *v <= 4.0), format!("SPA/ERF {:.2}/{:.2} <= 4", r[0], r[1]))
-    });
-    j.push("A3", "C1: RMS_SPA / RMS_ERF on W1 at k = 1e4 <= 4 per joint", a3, true);
+    let a3 = find(cases, "spa", K_HIGH)
+        .zip(find(cases, "erf", K_HIGH))
+        .map(|(s, e)| {
+            let r = ratio(s, e);
+            (
+                r.iter().all(|v| *v <= 4.0),
+                format!("SPA/ERF {:.2}/{:.2} <= 4", r[0], r[1]),
+            )
+        });
+    j.push(
+        "A3",
+        "C1: RMS_SPA / RMS_ERF on W1 at k = 1e4 <= 4 per joint",
+        a3,
+        true,
+    );
 
     // A4: SPA / ERF >= 10 at 1e3, and the SPA saturates tau_d repeatedly.
-    let a4 = find(cases, "spa", K_LOW).zip(find(cases, "erf", K_LOW)).map(|(s, e)| {
-        let r = ratio(s, e);
-        let n = s.tracking.tau_d_saturation_episodes;
-        (r.iter().all(|v| *v >= 10.0) && n >= 2, format!("SPA/ERF {:.1}/{:.1} >= 10; SPA saturation episodes {n} >= 2", r[0], r[1]))
-    });
-    j.push("A4", "C2: RMS_SPA / RMS_ERF on W1 at k = 1e3 >= 10 per joint, SPA saturates tau_d repeatedly", a4, true);
+    let a4 = find(cases, "spa", K_LOW)
+        .zip(find(cases, "erf", K_LOW))
+        .map(|(s, e)| {
+            let r = ratio(s, e);
+            let n = s.tracking.tau_d_saturation_episodes;
+            (
+                r.iter().all(|v| *v >= 10.0) && n >= 2,
+                format!(
+                    "SPA/ERF {:.1}/{:.1} >= 10; SPA saturation episodes {n} >= 2",
+                    r[0], r[1]
+                ),
+            )
+        });
+    j.push(
+        "A4",
+        "C2: RMS_SPA / RMS_ERF on W1 at k = 1e3 >= 10 per joint, SPA saturates tau_d repeatedly",
+        a4,
+        true,
+    );
 
     // A5: RMS(1e3) / RMS(1e4) <= 2 for ERF and SME.
     let a5: Vec<_> = ["erf", "sme"]
@@ -127,38 +197,90 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         .filter_map(|c| find(cases, c, K_LOW).zip(find(cases, c, K_HIGH)))
         .map(|(lo, hi)| {
             let r = ratio(lo, hi);
-            (r.iter().all(|v| *v <= 2.0), format!("{} {:.2}/{:.2} <= 2", lo.controller, r[0], r[1]))
+            (
+                r.iter().all(|v| *v <= 2.0),
+                format!("{} {:.2}/{:.2} <= 2", lo.controller, r[0], r[1]),
+            )
         })
         .collect();
-    let a5 = (!a5.is_empty()).then(|| (a5.iter().all(|x| x.0), a5.iter().map(|x| x.1.clone()).collect::<Vec<_>>().join("; ")));
-    j.push("A5", "C3: RMS(k = 1e3) / RMS(k = 1e4) on W1 <= 2 per joint (ERF, SME)", a5, true);
+    let a5 = (!a5.is_empty()).then(|| {
+        (
+            a5.iter().all(|x| x.0),
+            a5.iter()
+                .map(|x| x.1.clone())
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+    });
+    j.push(
+        "A5",
+        "C3: RMS(k = 1e3) / RMS(k = 1e4) on W1 <= 2 per joint (ERF, SME)",
+        a5,
+        true,
+    );
 
     // A6: SME / ERF torque error, joint 1, W2, k = 1e3 >= 2.
-    let a6 = find(cases, "sme", K_LOW).zip(find(cases, "erf", K_LOW)).map(|(s, e)| {
-        let r = s.tracking.rms_tau_err_w2_nm[0] / e.tracking.rms_tau_err_w2_nm[0];
-        (r >= 2.0, format!("SME/ERF {r:.2} >= 2"))
-    });
-    j.push("A6", "C4: RMS(tau_1 - tau_d1) on W2 at k = 1e3, SME / ERF >= 2", a6, profile == Profile::Paper);
+    let a6 = find(cases, "sme", K_LOW)
+        .zip(find(cases, "erf", K_LOW))
+        .map(|(s, e)| {
+            let r = s.tracking.rms_tau_err_w2_nm[0] / e.tracking.rms_tau_err_w2_nm[0];
+            (r >= 2.0, format!("SME/ERF {r:.2} >= 2"))
+        });
+    j.push(
+        "A6",
+        "C4: RMS(tau_1 - tau_d1) on W2 at k = 1e3, SME / ERF >= 2",
+        a6,
+        profile == Profile::Paper,
+    );
 
     // A7: ERF at 1e3 torque error on W2.
     let a7 = find(cases, "erf", K_LOW).map(|e| {
         let lim = a7_limit(e.rates_hz.switching);
         let r = e.tracking.rms_tau_err_w2_nm;
-        (r.iter().all(|v| *v <= lim), format!("{:.2}/{:.2} Nm <= {lim} Nm", r[0], r[1]))
+        (
+            r.iter().all(|v| *v <= lim),
+            format!("{:.2}/{:.2} Nm <= {lim} Nm", r[0], r[1]),
+        )
     });
-    j.push("A7", "ERF at k = 1e3: RMS(tau - tau_d) on W2 <= 3 Nm (20 kHz) or 1.5 Nm (>= 40 kHz)", a7, true);
+    j.push(
+        "A7",
+        "ERF at k = 1e3: RMS(tau - tau_d) on W2 <= 3 Nm (20 kHz) or 1.5 Nm (>= 40 kHz)",
+        a7,
+        true,
+    );
 
     // A8: start-up max |q_e1| on [0, 0.5] in [3e-3, 1.5e-2] for ERF and SME at both k.
-    let a8: Vec<_> = [("erf", K_HIGH), ("erf", K_LOW), ("sme", K_HIGH), ("sme", K_LOW)]
-        .iter()
-        .filter_map(|(c, k)| find(cases, c, *k))
-        .map(|c| {
-            let v = c.tracking.startup_max_qe1_rad;
-            ((3e-3..=1.5e-2).contains(&v), format!("{}@{} {v:.2e}", c.controller, c.stiffness))
-        })
-        .collect();
-    let a8 = (!a8.is_empty()).then(|| (a8.iter().all(|x| x.0), a8.iter().map(|x| x.1.clone()).collect::<Vec<_>>().join("; ")));
-    j.push("A8", "start-up max|q_e1| on [0, 0.5] s in [3e-3, 1.5e-2] rad (ERF, SME, both k)", a8, true);
+    let a8: Vec<_> = [
+        ("erf", K_HIGH),
+        ("erf", K_LOW),
+        ("sme", K_HIGH),
+        ("sme", K_LOW),
+    ]
+    .iter()
+    .filter_map(|(c, k)| find(cases, c, *k))
+    .map(|c| {
+        let v = c.tracking.startup_max_qe1_rad;
+        (
+            (3e-3..=1.5e-2).contains(&v),
+            format!("{}@{} {v:.2e}", c.controller, c.stiffness),
+        )
+    })
+    .collect();
+    let a8 = (!a8.is_empty()).then(|| {
+        (
+            a8.iter().all(|x| x.0),
+            a8.iter()
+                .map(|x| x.1.clone())
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+    });
+    j.push(
+        "A8",
+        "start-up max|q_e1| on [0, 0.5] s in [3e-3, 1.5e-2] rad (ERF, SME, both k)",
+        a8,
+        true,
+    );
     j.out
 }
 

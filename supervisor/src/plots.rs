@@ -66,14 +66,19 @@ fn panel(
 }
 
 fn err(path: &Path) -> impl Fn(String) -> PlotError + '_ {
-    move |message| PlotError { path: path.display().to_string(), message }
+    move |message| PlotError {
+        path: path.display().to_string(),
+        message,
+    }
 }
 
 /// Link angle vs reference (top) and link error (bottom), per joint.
 pub fn tracking(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), PlotError> {
     let root = SVGBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path)(e.to_string()))?;
-    let root = root.titled(title, ("sans-serif", 20)).map_err(|e| err(path)(e.to_string()))?;
+    let root = root
+        .titled(title, ("sans-serif", 20))
+        .map_err(|e| err(path)(e.to_string()))?;
     let areas = root.split_evenly((2, 2));
     for j in 0..2 {
         let q: Vec<_> = rows.iter().map(|r| (r.t, r.q[j])).collect();
@@ -87,9 +92,12 @@ pub fn tracking(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), P
             &[("q_d", RED, qd), ("q", BLUE, q)],
         )
         .map_err(err(path))?;
-        panel(&areas[2 + j], &format!("joint {n}: link error"), &format!("q_e{n} [rad]"), &[
-            ("q - q_d", BLUE, qe),
-        ])
+        panel(
+            &areas[2 + j],
+            &format!("joint {n}: link error"),
+            &format!("q_e{n} [rad]"),
+            &[("q - q_d", BLUE, qe)],
+        )
         .map_err(err(path))?;
     }
     root.present().map_err(|e| err(path)(e.to_string()))
@@ -101,11 +109,16 @@ pub fn torque(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), Plo
     root.fill(&WHITE).map_err(|e| err(path)(e.to_string()))?;
     let w: Vec<_> = rows.iter().filter(|r| (1.0..=2.0).contains(&r.t)).collect();
     let pick = |f: fn(&TelemetryRow) -> f64| w.iter().map(|r| (r.t, f(r))).collect::<Vec<_>>();
-    panel(&root, title, "tau1 [Nm]", &[
-        ("tau_d1 (received)", RED, pick(|r| r.tau_d[0])),
-        ("tau_ref1", GREEN, pick(|r| r.tau_ref[0])),
-        ("tau1", BLUE, pick(|r| r.tau[0])),
-    ])
+    panel(
+        &root,
+        title,
+        "tau1 [Nm]",
+        &[
+            ("tau_d1 (received)", RED, pick(|r| r.tau_d[0])),
+            ("tau_ref1", GREEN, pick(|r| r.tau_ref[0])),
+            ("tau1", BLUE, pick(|r| r.tau[0])),
+        ],
+    )
     .map_err(err(path))?;
     root.present().map_err(|e| err(path)(e.to_string()))
 }

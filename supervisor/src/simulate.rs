@@ -32,27 +32,42 @@ pub fn plan(args: &SimArgs) -> Result<SimPlan, UsageError> {
             cases.push((c, config.with_stiffness(k)?));
         }
     }
-    Ok(SimPlan { config, cases, out: args.out.clone() })
+    Ok(SimPlan {
+        config,
+        cases,
+        out: args.out.clone(),
+    })
 }
 
 /// Runs the cases of a plan, each on its own worker, in plan order in the result.
 pub fn run_cases(plan: &SimPlan) -> Vec<(CaseRun, f64)> {
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(plan.cases.len());
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(plan.cases.len());
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<(CaseRun, f64)>>> = Mutex::new(vec![None; plan.cases.len()]);
     std::thread::scope(|s| {
         for _ in 0..workers.max(1) {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some((ctrl, cfg)) = plan.cases.get(i) else { break };
+                let Some((ctrl, cfg)) = plan.cases.get(i) else {
+                    break;
+                };
                 let start = Instant::now();
                 let run = run_case(cfg, *ctrl);
                 let wall = start.elapsed().as_secs_f64();
-                results.lock().expect("no worker panics while holding the lock")[i] = Some((run, wall));
+                results
+                    .lock()
+                    .expect("no worker panics while holding the lock")[i] = Some((run, wall));
             });
         }
     });
-    results.into_inner().expect("workers joined").into_iter().flatten().collect()
+    results
+        .into_inner()
+        .expect("workers joined")
+        .into_iter()
+        .flatten()
+        .collect()
 }
 
 /// Directory name of a case, relative to the output directory.
@@ -70,15 +85,24 @@ pub fn write_case(
 ) -> anyhow::Result<CaseReport> {
     let k = cfg.plant.stiffness[0];
     let dir = case_dir(ctrl, k);
-    std::fs::create_dir_all(out.join(&dir)).with_context(|| format!("creating {}", out.join(&dir).display()))?;
+    std::fs::create_dir_all(out.join(&dir))
+        .with_context(|| format!("creating {}", out.join(&dir).display()))?;
     let tele = format!("{dir}/telemetry.csv");
     std::fs::write(out.join(&tele), telemetry::to_csv(&run.telemetry))
         .with_context(|| format!("writing {tele}"))?;
-    let title = format!("{} k = {k} Nm/rad ({} profile)", ctrl.name().to_uppercase(), cfg.profile.name());
+    let title = format!(
+        "{} k = {k} Nm/rad ({} profile)",
+        ctrl.name().to_uppercase(),
+        cfg.profile.name()
+    );
     let track = format!("{dir}/tracking.svg");
     plots::tracking(&out.join(&track), &title, &run.telemetry)?;
     let torque = format!("{dir}/torque.svg");
-    plots::torque(&out.join(&torque), &format!("{title}: joint-1 torque, 1-2 s"), &run.telemetry)?;
+    plots::torque(
+        &out.join(&torque),
+        &format!("{title}: joint-1 torque, 1-2 s"),
+        &run.telemetry,
+    )?;
     let s = &run.schedule;
     Ok(CaseReport {
         controller: ctrl.name().into(),
@@ -96,7 +120,12 @@ pub fn write_case(
 }
 
 /// Assembles and writes `report.json`.
-pub fn write_report(out: &Path, config: &Config, clock: &str, cases: Vec<CaseReport>) -> anyhow::Result<Report> {
+pub fn write_report(
+    out: &Path,
+    config: &Config,
+    clock: &str,
+    cases: Vec<CaseReport>,
+) -> anyhow::Result<Report> {
     let report = Report {
         schema: SCHEMA.into(),
         profile: config.profile.name().into(),
@@ -113,7 +142,8 @@ pub fn write_report(out: &Path, config: &Config, clock: &str, cases: Vec<CaseRep
 
 /// Runs a plan and writes everything into its output directory.
 pub fn execute(plan: &SimPlan) -> anyhow::Result<Report> {
-    std::fs::create_dir_all(&plan.out).with_context(|| format!("creating {}", plan.out.display()))?;
+    std::fs::create_dir_all(&plan.out)
+        .with_context(|| format!("creating {}", plan.out.display()))?;
     let runs = run_cases(plan);
     let mut cases = Vec::new();
     for ((ctrl, cfg), (run, wall)) in plan.cases.iter().zip(&runs) {

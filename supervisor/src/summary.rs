@@ -7,11 +7,22 @@ use std::fmt::Write;
 /// The summary table and the criteria verdicts, as text.
 pub fn render(report: &Report) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "fjstack {} run, profile {}", report.clock, report.profile);
+    let _ = writeln!(
+        s,
+        "fjstack {} run, profile {}",
+        report.clock, report.profile
+    );
     let _ = writeln!(
         s,
         "{:<5} {:>8}  {:>19}  {:>19}  {:>15}  {:>7}  {:>5}  {:>7}",
-        "ctrl", "k", "RMS q_e W1 [rad]", "max q_e W1 [rad]", "tau err W2 [Nm]", "sat [s]", "div", "wall [s]"
+        "ctrl",
+        "k",
+        "RMS q_e W1 [rad]",
+        "max q_e W1 [rad]",
+        "tau err W2 [Nm]",
+        "sat [s]",
+        "div",
+        "wall [s]"
     );
     for c in &report.cases {
         let t = &c.tracking;

@@ -17,9 +17,25 @@ pub fn to_csv(rows: &[TelemetryRow]) -> String {
     for r in rows {
         let e = r.q_e();
         let fields = [
-            r.t, r.q_d[0], r.q_d[1], r.q[0], r.q[1], e[0], e[1], r.tau[0], r.tau[1], r.tau_d[0],
-            r.tau_d[1], r.tau_ref[0], r.tau_ref[1], r.i_q[0], r.i_q[1], r.i_q_ref[0],
-            r.i_q_ref[1], r.i_d[0], r.i_d[1],
+            r.t,
+            r.q_d[0],
+            r.q_d[1],
+            r.q[0],
+            r.q[1],
+            e[0],
+            e[1],
+            r.tau[0],
+            r.tau[1],
+            r.tau_d[0],
+            r.tau_d[1],
+            r.tau_ref[0],
+            r.tau_ref[1],
+            r.i_q[0],
+            r.i_q[1],
+            r.i_q_ref[0],
+            r.i_q_ref[1],
+            r.i_d[0],
+            r.i_d[1],
         ];
         for (i, v) in fields.iter().enumerate() {
             if i > 0 {
@@ -52,7 +68,12 @@ mod tests {
         let csv = to_csv(&[r]);
         let mut lines = csv.lines();
         let n = lines.next().unwrap().split(',').count();
-        let values: Vec<f64> = lines.next().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+        let values: Vec<f64> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
         assert_eq!(values.len(), n);
         assert_eq!(values[1], 1.0 / 3.0);
         assert_eq!(values[3], 1e-300);

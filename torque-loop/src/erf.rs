@@ -24,7 +24,10 @@ impl Erf {
         let e = m.tau - r.r;
         let de = m.dtau - r.dr;
         let dde = m.ddtau - r.ddr;
-        Dq { d: self.p.a_inv_l * i_d, q: dde + self.p.c1 * de + self.p.c0 * e }
+        Dq {
+            d: self.p.a_inv_l * i_d,
+            q: dde + self.p.c1 * de + self.p.c0 * e,
+        }
     }
 
     /// Switch states for one joint at electrical angle `theta_e`.
@@ -45,11 +48,22 @@ mod tests {
     #[test]
     fn hand_computed_pair() {
         let erf = Erf::new(ErfParams::default());
-        let m = TorqueMeasurement { tau: 10.0, dtau: 2.0, ddtau: 3.0 };
-        let r = Shaped { r: 9.0, dr: 1.0, ddr: 4.0 };
+        let m = TorqueMeasurement {
+            tau: 10.0,
+            dtau: 2.0,
+            ddtau: 3.0,
+        };
+        let r = Shaped {
+            r: 9.0,
+            dr: 1.0,
+            ddr: 4.0,
+        };
         let s = erf.sliding(&m, 1e-3, &r);
         assert!((s.q - 20199.0).abs() < 1e-9 && (s.d - 384.0).abs() < 1e-9);
         let legs = erf.step(&m, 1e-3, 0.0, &r);
-        assert_eq!(legs, JointLegs([LegState::Low, LegState::Low, LegState::High]));
+        assert_eq!(
+            legs,
+            JointLegs([LegState::Low, LegState::Low, LegState::High])
+        );
     }
 }

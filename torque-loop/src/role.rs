@@ -42,7 +42,10 @@ impl TorqueRole {
             Controller::Erf => {
                 let ts = 1.0 / f64::from(config.rates.switching);
                 let w = config.erf.shaping.omega;
-                Law::Erf(Erf::new(config.erf.clone()), [0, 1].map(|_| ShapingFilter::new(w, ts)))
+                Law::Erf(
+                    Erf::new(config.erf.clone()),
+                    [0, 1].map(|_| ShapingFilter::new(w, ts)),
+                )
             }
             Controller::Sme => {
                 let ts = 1.0 / f64::from(config.rates.torque);
@@ -77,7 +80,11 @@ impl TorqueRole {
                 f[1].reset(tau_d[1]);
             }
         }
-        let m = [0, 1].map(|j| TorqueMeasurement { tau: s.tau[j], dtau: s.dtau[j], ddtau: s.ddtau[j] });
+        let m = [0, 1].map(|j| TorqueMeasurement {
+            tau: s.tau[j],
+            dtau: s.dtau[j],
+            ddtau: s.ddtau[j],
+        });
         self.seq += 1;
         let input = s.header.as_sample();
         let origin = sp.map_or(input, |x| x.header.origin);

@@ -15,7 +15,12 @@ pub struct SetpointTracker {
 impl SetpointTracker {
     /// A tracker with no setpoint yet.
     pub fn new(extrapolate: bool, horizon: f64) -> Self {
-        Self { extrapolate, horizon, newest: None, previous: None }
+        Self {
+            extrapolate,
+            horizon,
+            newest: None,
+            previous: None,
+        }
     }
 
     /// Takes note of the newest visible setpoint (sequence `seq`, computed from the sample at

@@ -40,7 +40,12 @@ impl ShapingFilter {
         let e = aug.exp();
         let ad = e.fixed_view::<3, 3>(0, 0).into_owned();
         let bd = e.fixed_view::<3, 1>(0, 3).into_owned();
-        Self { omega, ad, bd, z: Vector3::zeros() }
+        Self {
+            omega,
+            ad,
+            bd,
+            z: Vector3::zeros(),
+        }
     }
 
     /// Puts the filter at rest at `value`: state (value, 0, 0).
@@ -52,7 +57,11 @@ impl ShapingFilter {
     /// `tau_d` held over the coming period.
     pub fn step(&mut self, tau_d: f64) -> Shaped {
         let w = self.omega;
-        let out = Shaped { r: self.z[0], dr: w * self.z[1], ddr: w * w * self.z[2] };
+        let out = Shaped {
+            r: self.z[0],
+            dr: w * self.z[1],
+            ddr: w * w * self.z[2],
+        };
         self.z = self.ad * self.z + self.bd * tau_d;
         out
     }

@@ -68,7 +68,11 @@ impl Sme {
         let tau_r = self.u_eq / self.bhat;
         self.zhat = Some(zhat + self.ts * (v + self.bhat * tau_r - w));
         let tau_m = tau_f + tau_r;
-        SmeOutput { i_q_ref: sat(tau_m / self.torque_per_amp, self.iq_max), tau_m, tau_r }
+        SmeOutput {
+            i_q_ref: sat(tau_m / self.torque_per_amp, self.iq_max),
+            tau_m,
+            tau_r,
+        }
     }
 }
 
@@ -98,13 +102,31 @@ mod tests {
         let n = p.nominal(&PlantParams::paper());
         let ts = 1e-4;
         let mut sme = Sme::new(&p, &n, 0, 57.6, ts);
-        let r = Shaped { r: 9.0, dr: 4.0, ddr: 100.0 };
-        let y = sme.step(&TorqueMeasurement { tau: 10.0, dtau: 5.0, ddtau: 0.0 }, &r);
+        let r = Shaped {
+            r: 9.0,
+            dr: 4.0,
+            ddr: 100.0,
+        };
+        let y = sme.step(
+            &TorqueMeasurement {
+                tau: 10.0,
+                dtau: 5.0,
+                ddtau: 0.0,
+            },
+            &r,
+        );
         let tau_f = (n.ahat[0] * 10.0 - 20100.0) / n.bhat[0];
         assert!((tau_f - 6.494333).abs() < 1e-5);
         assert!((y.tau_m - tau_f).abs() < 1e-12 && y.tau_r == 0.0);
         assert!((y.i_q_ref - tau_f / 57.6).abs() < 1e-15);
-        let y2 = sme.step(&TorqueMeasurement { tau: 10.0, dtau: 6.0, ddtau: 0.0 }, &r);
+        let y2 = sme.step(
+            &TorqueMeasurement {
+                tau: 10.0,
+                dtau: 6.0,
+                ddtau: 0.0,
+            },
+            &r,
+        );
         let u_eq = -2e6 * ts / (1e-3 + ts);
         assert!((y2.tau_r - u_eq / n.bhat[0]).abs() < 1e-9, "{y2:?}");
     }

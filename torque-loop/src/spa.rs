@@ -20,7 +20,10 @@ impl Spa {
 
     /// i_q* = sat(tau_m / (gamma kt)) with tau_m = tau_d - D_SPB tau' (A), joint `j`.
     pub fn step(&self, j: usize, tau_d: f64, dtau: f64) -> f64 {
-        sat((tau_d - self.p.damping[j] * dtau) / self.torque_per_amp[j], self.p.iq_max)
+        sat(
+            (tau_d - self.p.damping[j] * dtau) / self.torque_per_amp[j],
+            self.p.iq_max,
+        )
     }
 }
 

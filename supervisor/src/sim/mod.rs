@@ -62,5 +62,9 @@ pub fn run_case(config: &Config, controller: Controller) -> CaseRun {
         plant.advance(dt, nsub);
     }
     let (tracking, telemetry) = recorder.finish();
-    CaseRun { tracking, telemetry, schedule }
+    CaseRun {
+        tracking,
+        telemetry,
+        schedule,
+    }
 }

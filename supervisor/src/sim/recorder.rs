@@ -50,7 +50,13 @@ struct Window {
 
 impl Window {
     fn new(lo: f64, hi: f64) -> Self {
-        Self { lo, hi, sum_sq: [0.0; 2], max: [0.0; 2], n: 0 }
+        Self {
+            lo,
+            hi,
+            sum_sq: [0.0; 2],
+            max: [0.0; 2],
+            n: 0,
+        }
     }
     fn add(&mut self, t: f64, v: [f64; 2]) {
         if t >= self.lo && t <= self.hi {
@@ -130,9 +136,14 @@ impl Recorder {
     /// Notes a base tick: its sensor sample and the command applied over it. Returns false
     /// when the run has diverged and should stop.
     pub fn on_tick(&mut self, s: &SensorSample, cmd: &SwitchCommand) -> bool {
-        let q_d = self.circle.at(s.t).q;
+        let q_d = self.circle.angles_at(s.t);
         let q_e = [s.q[0] - q_d[0], s.q[1] - q_d[1]];
-        let finite = s.q.iter().chain(&s.dq).chain(&s.tau).chain(&s.i_q).all(|v| v.is_finite());
+        let finite =
+            s.q.iter()
+                .chain(&s.dq)
+                .chain(&s.tau)
+                .chain(&s.i_q)
+                .all(|v| v.is_finite());
         if !finite || q_e.iter().any(|e| e.abs() > self.divergence_limit) {
             self.diverged = true;
             return false;
@@ -141,11 +152,14 @@ impl Recorder {
         self.w1.add(s.t, q_e);
         self.all.add(s.t, q_e);
         self.startup.add(s.t, q_e);
-        self.w2_tau.add(s.t, [s.tau[0] - cmd.tau_d_in[0], s.tau[1] - cmd.tau_d_in[1]]);
+        self.w2_tau.add(
+            s.t,
+            [s.tau[0] - cmd.tau_d_in[0], s.tau[1] - cmd.tau_d_in[1]],
+        );
         for j in 0..2 {
             self.max_iq[j] = self.max_iq[j].max(s.i_q[j].abs());
         }
-        if s.header.tick % self.every == 0 {
+        if s.header.tick.is_multiple_of(self.every) {
             self.rows.push(TelemetryRow {
                 t: s.t,
                 q_d,
