@@ -66,19 +66,18 @@ impl Schedule {
 }
 
 /// One producer-to-consumer interface under the schedule's visibility rule: holds the newest
-/// visible output and at most one that is still in transit.
+/// visible output and up to two still in transit. Two, because in lockstep a producer's next
+/// output can arrive while the consumer is still at the tick where the previous one becomes
+/// visible.
 #[derive(Debug, Clone, Copy)]
 pub struct Mailbox<T: Copy> {
     visible: Option<T>,
-    in_transit: Option<(u64, T)>,
+    in_transit: [Option<(u64, T)>; 2],
 }
 
 impl<T: Copy> Default for Mailbox<T> {
     fn default() -> Self {
-        Self {
-            visible: None,
-            in_transit: None,
-        }
+        Self { visible: None, in_transit: [None, None] }
     }
 }
 
@@ -88,19 +87,28 @@ impl<T: Copy> Mailbox<T> {
         Self::default()
     }
 
-    /// Posts an output computed at tick `k` by a producer of period `p`.
+    /// Posts an output computed at tick `k` by a producer of period `p`; it becomes visible at
+    /// `k + p`. Outputs are posted in tick order.
     pub fn post(&mut self, k: u64, p: u64, value: T) {
-        debug_assert!(self.in_transit.is_none(), "one output per producer period");
-        self.in_transit = Some((k + p, value));
+        match &mut self.in_transit {
+            [None, _] => self.in_transit[0] = Some((k + p, value)),
+            [Some(_), None] => self.in_transit[1] = Some((k + p, value)),
+            [first, second] => {
+                // A third output in transit breaks the schedule; keep the newest two.
+                *first = second.take();
+                *second = Some((k + p, value));
+            }
+        }
     }
 
     /// Makes outputs due by tick `k` visible; returns the newest visible one.
     pub fn at(&mut self, k: u64) -> Option<&T> {
-        if let Some((when, v)) = self.in_transit {
-            if when <= k {
-                self.visible = Some(v);
-                self.in_transit = None;
+        while let Some((when, v)) = self.in_transit[0] {
+            if when > k {
+                break;
             }
+            self.visible = Some(v);
+            self.in_transit = [self.in_transit[1], None];
         }
         self.visible.as_ref()
     }
@@ -136,5 +144,15 @@ mod tests {
         m.post(20, 20, 8);
         assert_eq!(m.at(39), Some(&7));
         assert_eq!(m.at(40), Some(&8));
+    }
+
+    #[test]
+    fn an_early_next_output_waits_its_turn() {
+        let mut m = Mailbox::new();
+        m.post(0, 20, 1);
+        m.post(20, 20, 2);
+        assert_eq!(m.at(20), Some(&1));
+        assert_eq!(m.at(39), Some(&1));
+        assert_eq!(m.at(40), Some(&2));
     }
 }

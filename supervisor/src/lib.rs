@@ -8,4 +8,3 @@ pub mod report;
 pub mod sim;
 pub mod simulate;
 pub mod summary;
-pub mod telemetry;

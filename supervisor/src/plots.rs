@@ -1,7 +1,7 @@
 //! Plots of a case as SVG: link angle against reference and link error per joint (the
 //! paper's Figs 4-7), and joint-1 torque against its reference over 1-2 s (Fig 8).
 
-use crate::sim::TelemetryRow;
+use fjstack_plant::TelemetryRow;
 use plotters::prelude::*;
 use std::path::Path;
 

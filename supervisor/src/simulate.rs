@@ -4,7 +4,8 @@
 use crate::cli::{SimArgs, UsageError};
 use crate::report::{CaseReport, RatesHz, Report, SCHEMA};
 use crate::sim::{run_case, CaseRun};
-use crate::{criteria, plots, telemetry};
+use crate::{criteria, plots};
+use fjstack_plant::telemetry;
 use anyhow::Context;
 use fjstack_contract::{Config, Controller};
 use std::path::{Path, PathBuf};

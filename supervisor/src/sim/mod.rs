@@ -2,15 +2,10 @@
 //! of DESIGN.md section 2 (each loop at its own rate, zero-order hold, one slower-loop period
 //! of transport delay, the innermost output applied over the following base tick).
 
-mod recorder;
-
-pub use recorder::{Recorder, TelemetryRow};
-
-use crate::report::Tracking;
 use fjstack_contract::messages::{CurrentSetpoint, TorqueSetpoint};
 use fjstack_contract::{Config, Controller};
 use fjstack_current_loop::CurrentRole;
-use fjstack_plant::{Plant, PlantRole};
+use fjstack_plant::{Plant, PlantRole, Recorder, TelemetryRow, Tracking};
 use fjstack_position_loop::{Circle, PositionRole};
 use fjstack_runtime::{Mailbox, Schedule};
 use fjstack_torque_loop::{TorqueOutput, TorqueRole};
@@ -36,7 +31,7 @@ pub fn run_case(config: &Config, controller: Controller) -> CaseRun {
     let mut current = CurrentRole::new();
     let mut to_torque: Mailbox<TorqueSetpoint> = Mailbox::new();
     let mut to_current: Mailbox<CurrentSetpoint> = Mailbox::new();
-    let mut recorder = Recorder::new(config, &schedule);
+    let mut recorder = Recorder::new(config);
     let (dt, nsub) = (schedule.tick_s(), config.sim.rk4_substeps);
     for k in 0..schedule.ticks_in(config.sim.duration) {
         let s = plant.sample(k, schedule.time_of(k));
@@ -56,7 +51,7 @@ pub fn run_case(config: &Config, controller: Controller) -> CaseRun {
         }
         let command = direct.unwrap_or_else(|| current.step(&s, current_setpoint.as_ref()));
         plant.command(&command);
-        if !recorder.on_tick(&s, &command) {
+        if !recorder.on_tick(&s, &command, circle.angles_at(s.t)) {
             break;
         }
         plant.advance(dt, nsub);

@@ -2,7 +2,7 @@
 //! spreadsheets). Numbers are written in Rust's shortest round-trip form, so the same
 //! configuration gives byte-identical files.
 
-use crate::sim::TelemetryRow;
+use crate::record::TelemetryRow;
 use std::fmt::Write;
 
 /// Column names, in order.

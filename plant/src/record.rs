@@ -1,12 +1,36 @@
 //! Tracking figures and decimated telemetry, taken from what the plant sees: the sensor
-//! sample of each base tick and the command applied over it. The same recorder serves every
-//! clock, so offline and lockstep runs are compared on equal terms.
+//! sample of each base tick, the command applied over it, and the reference it should have
+//! been at. The same recorder serves every clock, so offline, lockstep and real-time runs are
+//! compared on equal terms. Pure: the caller supplies the reference and writes the results.
 
-use crate::report::Tracking;
+/// Tracking figures of one case (MODEL.md section 8 windows W1 = [0.5, 4] s, W2 = [1, 2] s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Tracking {
+    /// RMS of q - q_d on W1, per joint (rad).
+    pub rms_qe_w1_rad: [f64; 2],
+    /// Max |q - q_d| on W1, per joint (rad).
+    pub max_qe_w1_rad: [f64; 2],
+    /// Max |q_e1| on [0, 0.5] s (rad).
+    pub startup_max_qe1_rad: f64,
+    /// RMS of tau - tau_d (as the inner loop received it) on W2, per joint (Nm).
+    pub rms_tau_err_w2_nm: [f64; 2],
+    /// Joint-seconds with |tau_d| at its limit after 0.5 s.
+    pub tau_d_saturated_s: f64,
+    /// Whether the run left the divergence limit or produced a non-finite state.
+    pub diverged: bool,
+    /// RMS of q - q_d over the whole run, per joint (rad).
+    pub rms_qe_all_rad: [f64; 2],
+    /// Max |i_q| over the whole run, per joint (A).
+    pub max_abs_iq_a: [f64; 2],
+    /// Number of times tau_d entered its limit after 0.5 s (both joints).
+    pub tau_d_saturation_episodes: u64,
+    /// Time of the last recorded sample (s).
+    pub t_end_s: f64,
+}
+
 use fjstack_contract::messages::{SensorSample, SwitchCommand, TorqueSetpoint};
 use fjstack_contract::Config;
-use fjstack_position_loop::Circle;
-use fjstack_runtime::Schedule;
+use serde::{Deserialize, Serialize};
 
 /// One telemetry row (SI units; link side).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,7 +100,6 @@ impl Window {
 /// Accumulates one case's figures tick by tick.
 #[derive(Debug)]
 pub struct Recorder {
-    circle: Circle,
     every: u64,
     tau_max: f64,
     position_period_s: f64,
@@ -95,12 +118,12 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// A recorder for a case of `config` under `schedule`.
-    pub fn new(config: &Config, schedule: &Schedule) -> Self {
-        let every = (u64::from(schedule.base_hz) / u64::from(config.sim.telemetry_rate)).max(1);
-        let ticks = schedule.ticks_in(config.sim.duration);
+    /// A recorder for a case of `config` (base tick at the switching rate).
+    pub fn new(config: &Config) -> Self {
+        let base = u64::from(config.rates.switching);
+        let every = (base / u64::from(config.sim.telemetry_rate)).max(1);
+        let ticks = (config.sim.duration * base as f64).round() as u64;
         Self {
-            circle: Circle::new(config.trajectory.clone(), config.plant.link_length),
             every,
             tau_max: config.outer.tau_max,
             position_period_s: 1.0 / f64::from(config.rates.position),
@@ -133,10 +156,10 @@ impl Recorder {
         }
     }
 
-    /// Notes a base tick: its sensor sample and the command applied over it. Returns false
-    /// when the run has diverged and should stop.
-    pub fn on_tick(&mut self, s: &SensorSample, cmd: &SwitchCommand) -> bool {
-        let q_d = self.circle.angles_at(s.t);
+    /// Notes a base tick: its sensor sample, the command applied over it and the reference
+    /// link angles `q_d` at the sample's time. Returns false when the run has diverged and
+    /// should stop.
+    pub fn on_tick(&mut self, s: &SensorSample, cmd: &SwitchCommand, q_d: [f64; 2]) -> bool {
         let q_e = [s.q[0] - q_d[0], s.q[1] - q_d[1]];
         let finite =
             s.q.iter()
