@@ -124,6 +124,9 @@ pub struct SimParams {
     pub telemetry_rate: u32,
     /// A run whose link error exceeds this (rad) is stopped and marked diverged.
     pub divergence_limit: f64,
+    /// Lockstep: CPU every role is pinned to (-1: no pinning). On one core a wake-up costs
+    /// ~5 us instead of ~45 us across cores (iceoryx2.md), so lockstep runs ~4x faster.
+    pub lockstep_cpu: i32,
 }
 
 /// A complete run configuration (all sections have defaults from the chosen profile).
@@ -150,6 +153,8 @@ pub struct Config {
     pub sme: SmeParams,
     /// Simulation settings.
     pub sim: SimParams,
+    /// Real-time settings (the `realtime` clock).
+    pub realtime: crate::realtime::RealtimeParams,
 }
 
 /// Why a configuration was refused. Each message fits one line and names the offending value.
@@ -209,7 +214,9 @@ impl Config {
                 rk4_substeps: 2,
                 telemetry_rate: 2000,
                 divergence_limit: 1.0,
+                lockstep_cpu: 0,
             },
+            realtime: crate::realtime::RealtimeParams::default(),
         };
         match profile {
             Profile::Default => base,
@@ -369,6 +376,58 @@ impl Config {
             r.switching.max(1),
         );
         c.pos("sim.divergence-limit", m.divergence_limit, 100.0);
+        if m.lockstep_cpu < -1 || m.lockstep_cpu > 1023 {
+            c.fail(
+                "sim.lockstep-cpu",
+                m.lockstep_cpu,
+                "-1 (no pinning) or a CPU number".into(),
+            );
+        }
+        let rt = &self.realtime;
+        for (name, role) in [
+            ("plant", &rt.plant),
+            ("position", &rt.position),
+            ("torque", &rt.torque),
+            ("current", &rt.current),
+        ] {
+            c.int(
+                &format!("realtime.{name}.priority"),
+                u32::from(role.priority),
+                0,
+                99,
+            );
+            if role.cpu < -1 || role.cpu > 1023 {
+                c.fail(
+                    &format!("realtime.{name}.cpu"),
+                    role.cpu,
+                    "-1 (any) or a CPU number".into(),
+                );
+            }
+            c.range(
+                &format!("realtime.{name}.margin-us"),
+                role.margin_us,
+                0.0,
+                10_000.0,
+            );
+            c.range(
+                &format!("realtime.{name}.phase-us"),
+                role.phase_us,
+                0.0,
+                1e6,
+            );
+        }
+        c.int(
+            "realtime.sensor-rate",
+            rt.sensor_rate,
+            100,
+            r.switching.max(100),
+        );
+        c.int(
+            "realtime.watchdog-periods",
+            rt.watchdog_periods,
+            0,
+            1_000_000,
+        );
         c.first.map_or(Ok(()), Err)
     }
 

@@ -12,6 +12,7 @@ pub mod config;
 pub mod frames;
 pub mod messages;
 pub mod params;
+pub mod realtime;
 
 pub use config::{Config, ConfigError, Controller, OuterLaw, Profile};
 pub use frames::{Abc, Dq, JointLegs, LegState};

@@ -3,6 +3,9 @@
 //! Every payload is `#[repr(C)]`, `Copy` and starts with a [`Header`]. Units are SI and
 //! link side unless a field says otherwise; arrays are per joint `[j1, j2]`.
 
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
+
 /// Version of the payload layouts below; a consumer ignores any other.
 pub const PROTOCOL_VERSION: u32 = 1;
 
@@ -23,8 +26,9 @@ pub enum RoleId {
 }
 
 /// A reference to the sensor sample an output was computed from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[repr(C)]
+#[type_name("fjstack::SampleRef.v1")]
 pub struct SampleRef {
     /// Base tick of the sample (simulated clocks) or 0.
     pub tick: u64,
@@ -33,8 +37,9 @@ pub struct SampleRef {
 }
 
 /// Common header of every payload.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
 #[repr(C)]
+#[type_name("fjstack::Header.v1")]
 pub struct Header {
     /// [`PROTOCOL_VERSION`] of the producer.
     pub protocol: u32,
@@ -78,8 +83,9 @@ impl Header {
 }
 
 /// What the plant's sensors read at one sample (MODEL.md 2.5).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
+#[type_name("fjstack::SensorSample.v1")]
 pub struct SensorSample {
     /// Common header; `input` and `origin` point at the sample itself.
     pub header: Header,
@@ -108,8 +114,9 @@ pub struct SensorSample {
 }
 
 /// The outer loop's joint-torque command.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
+#[type_name("fjstack::TorqueSetpoint.v1")]
 pub struct TorqueSetpoint {
     /// Common header.
     pub header: Header,
@@ -124,8 +131,9 @@ pub struct TorqueSetpoint {
 }
 
 /// The torque loop's command to the current loop (SPA, SME).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
+#[type_name("fjstack::CurrentSetpoint.v1")]
 pub struct CurrentSetpoint {
     /// Common header.
     pub header: Header,
@@ -140,8 +148,9 @@ pub struct CurrentSetpoint {
 }
 
 /// Switch states for both inverters, held by the plant until the next command.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
+#[type_name("fjstack::SwitchCommand.v1")]
 pub struct SwitchCommand {
     /// Common header.
     pub header: Header,
@@ -156,3 +165,113 @@ pub struct SwitchCommand {
     /// Diagnostic: the q-current reference the current loop tracked (A); 0 for the ERF.
     pub i_q_ref: [f64; 2],
 }
+
+/// What the supervisor tells the roles (on the wire as u32: an enum read from shared
+/// memory written by another process must not be trusted to hold a valid discriminant).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum ControlCommand {
+    /// Run the trajectory from the epoch on.
+    Run = 1,
+    /// Finish the current cycle, publish final statistics and exit.
+    Stop = 2,
+    /// Plant: open every inverter switch and keep them open; others: stop.
+    SafeState = 3,
+}
+
+impl ControlCommand {
+    /// Decodes the wire value.
+    pub fn from_wire(v: u32) -> Option<Self> {
+        match v {
+            1 => Some(Self::Run),
+            2 => Some(Self::Stop),
+            3 => Some(Self::SafeState),
+            _ => None,
+        }
+    }
+}
+
+/// The supervisor's control sample.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fjstack::Control.v1")]
+pub struct Control {
+    /// Common header.
+    pub header: Header,
+    /// The command in force, a [`ControlCommand`] as u32.
+    pub command: u32,
+    /// Explicit padding, zero.
+    pub _pad: u32,
+    /// Trajectory time zero on CLOCK_MONOTONIC (ns); real-time clock only.
+    pub epoch_ns: u64,
+    /// Trajectory time to run (s).
+    pub duration_s: f64,
+}
+
+/// A role's statistics, sent periodically and once at the end.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fjstack::RoleStats.v1")]
+pub struct RoleStats {
+    /// Common header.
+    pub header: Header,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Deadlines skipped because the cycle ran past them (real-time clock).
+    pub skipped: u64,
+    /// Cycles whose output was published after the next deadline.
+    pub deadline_misses: u64,
+    /// Inputs refused (wrong protocol, non-finite or out-of-range values).
+    pub rejected_inputs: u64,
+    /// CPU time the process used (ns).
+    pub cpu_ns: u64,
+    /// Plant only: inverter watchdog trips.
+    pub watchdog_trips: u64,
+    /// 1 in the final sample of a role.
+    pub last: u32,
+    /// Explicit padding, zero.
+    pub _pad: u32,
+}
+
+/// Service names of a stack: `fjstack/<stack-id>/<service>`.
+pub mod services {
+    /// Sensor samples from the plant.
+    pub const SENSORS: &str = "sensors";
+    /// Torque setpoints from the position loop.
+    pub const TORQUE_SETPOINT: &str = "torque-setpoint";
+    /// Current setpoints from the torque loop (SPA, SME).
+    pub const CURRENT_SETPOINT: &str = "current-setpoint";
+    /// Switch commands to the plant.
+    pub const SWITCH_COMMAND: &str = "switch-command";
+    /// Supervisor control.
+    pub const CONTROL: &str = "control";
+    /// Lockstep: the plant wakes a role that is due (event service per role).
+    pub const TICK: &str = "tick";
+    /// Lockstep: a role tells the plant it has published for the current tick (event).
+    pub const DONE: &str = "done";
+    /// Role statistics (one service per role).
+    pub const STATS: &str = "stats";
+
+    /// The full name of `service` in stack `stack_id`.
+    pub fn name(stack_id: &str, service: &str) -> String {
+        format!("fjstack/{stack_id}/{service}")
+    }
+}
+
+/// A payload with the common header.
+pub trait WithHeader {
+    /// The header.
+    fn header(&self) -> &Header;
+}
+
+macro_rules! with_header {
+    ($($t:ty),*) => {$(impl WithHeader for $t { fn header(&self) -> &Header { &self.header } })*};
+}
+with_header!(
+    SensorSample,
+    TorqueSetpoint,
+    CurrentSetpoint,
+    SwitchCommand,
+    Control,
+    RoleStats
+);

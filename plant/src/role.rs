@@ -83,6 +83,16 @@ impl PlantRole {
         }
     }
 
+    /// Opens every switch (the inverters' safe state) until the next valid command.
+    pub fn open_all(&mut self) {
+        self.legs = [JointLegs::OPEN; 2];
+    }
+
+    /// Integrates `dt` seconds in steps of at most `h_max` with the switch states in force.
+    pub fn advance_by(&mut self, dt: f64, h_max: f64) {
+        self.plant.advance_by(&self.legs, dt, h_max);
+    }
+
     /// Integrates `dt` seconds in `n` RK4 steps with the switch states in force.
     pub fn advance(&mut self, dt: f64, n: u32) {
         self.plant.advance(&self.legs, dt, n);

@@ -48,6 +48,44 @@ pub fn to_csv(rows: &[TelemetryRow]) -> String {
     s
 }
 
+/// Parses a recording written by [`to_csv`] (for plots of runs recorded by another process).
+pub fn from_csv(text: &str) -> Result<Vec<TelemetryRow>, String> {
+    let mut lines = text.lines();
+    match lines.next() {
+        Some(h) if h == COLUMNS => {}
+        _ => return Err("not an fjstack telemetry file (header differs)".into()),
+    }
+    let mut rows = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let mut v = [0.0; 19];
+        let mut n = 0;
+        for (k, f) in line.split(',').enumerate() {
+            if k >= 19 {
+                return Err(format!("row {}: too many fields", i + 1));
+            }
+            v[k] = f
+                .parse()
+                .map_err(|_| format!("row {}: bad number '{f}'", i + 1))?;
+            n += 1;
+        }
+        if n != 19 {
+            return Err(format!("row {}: {n} fields", i + 1));
+        }
+        rows.push(TelemetryRow {
+            t: v[0],
+            q_d: [v[1], v[2]],
+            q: [v[3], v[4]],
+            tau: [v[7], v[8]],
+            tau_d: [v[9], v[10]],
+            tau_ref: [v[11], v[12]],
+            i_q: [v[13], v[14]],
+            i_q_ref: [v[15], v[16]],
+            i_d: [v[17], v[18]],
+        });
+    }
+    Ok(rows)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -77,5 +115,7 @@ mod tests {
         assert_eq!(values.len(), n);
         assert_eq!(values[1], 1.0 / 3.0);
         assert_eq!(values[3], 1e-300);
+        assert_eq!(from_csv(&csv).unwrap(), vec![r]);
+        assert!(from_csv("a,b\n").is_err());
     }
 }

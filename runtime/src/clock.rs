@@ -1,38 +1,41 @@
 //! Time is injected: the same loop code runs on simulated and on wall-clock time.
 
 use std::cell::Cell;
-use std::time::Instant;
 
-/// A monotonic time source in nanoseconds from an arbitrary origin.
+/// A monotonic time source in nanoseconds.
 pub trait Clock {
     /// Current time (ns).
     fn now_ns(&self) -> u64;
 }
 
-/// Wall-clock time (CLOCK_MONOTONIC through `Instant`), from the moment of construction.
-#[derive(Debug, Clone, Copy)]
-pub struct MonotonicClock {
-    origin: Instant,
-}
+/// CLOCK_MONOTONIC, absolute, so that processes share one time base (the epoch the
+/// supervisor hands out is a CLOCK_MONOTONIC instant). A vDSO read, no syscall.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MonotonicClock;
 
 impl MonotonicClock {
-    /// A clock whose zero is now.
+    /// The clock.
     pub fn new() -> Self {
-        Self {
-            origin: Instant::now(),
-        }
+        Self
     }
 }
 
-impl Default for MonotonicClock {
-    fn default() -> Self {
-        Self::new()
-    }
+/// CLOCK_MONOTONIC now (ns).
+#[inline]
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own; CLOCK_MONOTONIC always exists.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
 impl Clock for MonotonicClock {
+    #[inline]
     fn now_ns(&self) -> u64 {
-        self.origin.elapsed().as_nanos() as u64
+        monotonic_ns()
     }
 }
 
@@ -60,18 +63,29 @@ impl Clock for SimClock {
     }
 }
 
+/// CPU time used by this process so far (ns).
+pub fn process_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: as above.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn sim_clock_is_monotonic() {
+    fn clocks_are_monotonic() {
         let c = SimClock::new();
         c.set(10);
         c.set(5);
         assert_eq!(c.now_ns(), 10);
         let m = MonotonicClock::new();
         let a = m.now_ns();
-        assert!(m.now_ns() >= a);
+        assert!(m.now_ns() >= a && a > 0);
     }
 }

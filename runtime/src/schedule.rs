@@ -77,7 +77,10 @@ pub struct Mailbox<T: Copy> {
 
 impl<T: Copy> Default for Mailbox<T> {
     fn default() -> Self {
-        Self { visible: None, in_transit: [None, None] }
+        Self {
+            visible: None,
+            in_transit: [None, None],
+        }
     }
 }
 

@@ -19,8 +19,69 @@ pub struct Cli {
 pub enum Command {
     /// Run cases offline, in one process, with the multi-rate semantics of the stack.
     Sim(SimArgs),
+    /// Run the multi-process stack over iceoryx2 (lockstep or real time).
+    Run(RunArgs),
     /// Validate a configuration file and print the effective configuration.
     CheckConfig(CheckConfigArgs),
+}
+
+/// Options of `run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Clock: lockstep (simulated time, deterministic) or realtime (CLOCK_MONOTONIC).
+    #[arg(long, value_enum, default_value = "realtime")]
+    pub clock: fjstack_runtime::process::ClockKind,
+    /// Preset to start from: default or paper.
+    #[arg(long, value_parser = parse_profile)]
+    pub profile: Option<Profile>,
+    /// Torque controller: spa, erf or sme.
+    #[arg(long, default_value = "erf", value_parser = parse_controller)]
+    pub controller: Controller,
+    /// Joint stiffness (Nm/rad).
+    #[arg(long, default_value = "10000", value_parser = parse_one_stiffness)]
+    pub stiffness: f64,
+    /// Trajectory time to run (s).
+    #[arg(long, value_parser = parse_duration)]
+    pub duration: Option<f64>,
+    /// TOML file laid over the profile.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "fjstack-out")]
+    pub out: PathBuf,
+    /// Stack id (1-32 of [A-Za-z0-9_-]); default derived from the pid and start time.
+    #[arg(long, value_parser = parse_stack_id)]
+    pub stack_id: Option<String>,
+}
+
+fn parse_controller(s: &str) -> Result<Controller, String> {
+    s.parse()
+}
+
+fn parse_one_stiffness(s: &str) -> Result<f64, String> {
+    match parse_stiffness(s)?.0.as_slice() {
+        [k] => Ok(*k),
+        _ => Err(format!("stiffness '{s}': run takes one value")),
+    }
+}
+
+fn parse_duration(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(d) if d.is_finite() && d > 0.0 && d <= 3600.0 => Ok(d),
+        _ => Err(format!(
+            "duration '{s}' must be a number of seconds in (0, 3600]"
+        )),
+    }
+}
+
+fn parse_stack_id(s: &str) -> Result<String, String> {
+    if fjstack_runtime::ports::valid_stack_id(s) {
+        Ok(s.to_owned())
+    } else {
+        Err(format!(
+            "stack id '{s}' must be 1-32 characters of [A-Za-z0-9_-]"
+        ))
+    }
 }
 
 /// Options of `sim`.

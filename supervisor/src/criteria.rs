@@ -1,6 +1,7 @@
 //! The acceptance criteria A1-A8 of MODEL.md section 8, judged on the cases of one report.
 //!
-//! A criterion applies when the cases it compares were run (stiffness exactly 1e4 or 1e3).
+//! A criterion applies when the cases it compares were run (stiffness exactly 1e4 or 1e3)
+//! over the whole 4-s trajectory.
 //! A6 is required by the `paper` profile only: with the 1 kHz deadbeat outer loop the SME is
 //! well damped and tracks torque better than the ERF (MODEL.md 10, 13), so Fig 8 does not occur.
 

@@ -5,6 +5,8 @@ pub mod cli;
 pub mod criteria;
 pub mod plots;
 pub mod report;
+pub mod run;
 pub mod sim;
 pub mod simulate;
+pub mod stack;
 pub mod summary;

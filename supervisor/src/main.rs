@@ -41,6 +41,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             println!("report: {}", plan.out.join("report.json").display());
             Ok(ExitCode::SUCCESS)
         }
+        Command::Run(args) => {
+            let plan = fjstack_supervisor::run::plan(&args)?;
+            fjstack_supervisor::stack::catch_interrupts();
+            let (report, code) = fjstack_supervisor::run::execute(&plan)?;
+            print!("{}", summary::render(&report));
+            println!("report: {}", plan.out.join("report.json").display());
+            Ok(ExitCode::from(code))
+        }
         Command::CheckConfig(args) => {
             let config = fjstack_supervisor::cli::load_config(Some(&args.file), args.profile)?;
             print!("{}", config.to_toml());

@@ -53,4 +53,35 @@ pub struct CaseReport {
     pub plots: Vec<String>,
     /// Wall time of the case (s); not deterministic.
     pub wall_s: f64,
+    /// Timing of the roles (multi-process runs only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<Timing>,
+}
+
+/// Timing of a multi-process run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Per role, by process name.
+    pub roles: std::collections::BTreeMap<String, RoleTiming>,
+    /// Inverter watchdog trips in the plant.
+    pub watchdog_trips: u64,
+    /// The stack id the run used.
+    pub stack_id: String,
+}
+
+/// One role's counters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoleTiming {
+    /// Cycles run.
+    pub cycles: u64,
+    /// Deadlines skipped because a cycle overran them.
+    pub skipped_deadlines: u64,
+    /// Cycles whose output came after the next deadline.
+    pub deadline_misses: u64,
+    /// Inputs refused.
+    pub rejected_inputs: u64,
+    /// CPU time of the process (s).
+    pub cpu_s: f64,
+    /// Whether the role's final statistics arrived (false: it was killed).
+    pub final_sample: bool,
 }

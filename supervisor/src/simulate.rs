@@ -5,9 +5,9 @@ use crate::cli::{SimArgs, UsageError};
 use crate::report::{CaseReport, RatesHz, Report, SCHEMA};
 use crate::sim::{run_case, CaseRun};
 use crate::{criteria, plots};
-use fjstack_plant::telemetry;
 use anyhow::Context;
 use fjstack_contract::{Config, Controller};
+use fjstack_plant::telemetry;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -117,6 +117,7 @@ pub fn write_case(
         telemetry: tele,
         plots: vec![track, torque],
         wall_s,
+        timing: None,
     })
 }
 

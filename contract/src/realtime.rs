@@ -1,0 +1,84 @@
+//! Real-time settings per role (DESIGN.md section 5), part of the configuration.
+//!
+//! The defaults are chosen for a 2-vCPU VM without PREEMPT_RT (machine.md): at most one
+//! process may spin, a sleep/wake costs 20-25 us of CPU, and host stalls of several ms happen
+//! whatever is set. The plant and the current loop run at the switching rate with the hybrid
+//! wait on different cores; the torque and position loops sleep.
+
+use serde::{Deserialize, Serialize};
+
+/// How a loop waits for its next deadline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WaitStrategy {
+    /// clock_nanosleep to the absolute deadline.
+    Sleep,
+    /// Sleep to the deadline minus `margin`, then spin.
+    Hybrid,
+    /// Spin on the clock (one spinner per 2 cores at most).
+    Spin,
+}
+
+/// Real-time settings of one role.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct RoleRealtime {
+    /// Wait strategy.
+    pub wait: WaitStrategy,
+    /// SCHED_FIFO priority 1-99; 0 leaves the default policy.
+    pub priority: u8,
+    /// CPU to pin to; -1 leaves the affinity alone.
+    pub cpu: i32,
+    /// Spin margin of the hybrid wait (us).
+    pub margin_us: f64,
+    /// Phase offset of the role's deadlines within its period (us).
+    pub phase_us: f64,
+}
+
+/// Real-time settings of the stack.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct RealtimeParams {
+    /// The plant process.
+    pub plant: RoleRealtime,
+    /// The position loop.
+    pub position: RoleRealtime,
+    /// The torque loop.
+    pub torque: RoleRealtime,
+    /// The current loop.
+    pub current: RoleRealtime,
+    /// Rate at which the plant integrates to the present and publishes sensor samples (Hz).
+    pub sensor_rate: u32,
+    /// Inverter watchdog: switching periods without a fresh command before all switches
+    /// open (MODEL.md 12: 2 was best; 0 disables the watchdog).
+    pub watchdog_periods: u32,
+    /// Lock all memory (mlockall) in every role.
+    pub mlockall: bool,
+    /// Fail instead of going on when a setting is refused.
+    pub required: bool,
+    /// Hold /dev/cpu_dma_latency at 0 while the stack runs.
+    pub cpu_dma_latency: bool,
+}
+
+impl Default for RealtimeParams {
+    fn default() -> Self {
+        let role = |wait, priority, cpu, phase_us| RoleRealtime {
+            wait,
+            priority,
+            cpu,
+            margin_us: 20.0,
+            phase_us,
+        };
+        Self {
+            plant: role(WaitStrategy::Hybrid, 80, 1, 0.0),
+            position: role(WaitStrategy::Sleep, 50, 0, 10.0),
+            torque: role(WaitStrategy::Sleep, 60, 0, 10.0),
+            current: role(WaitStrategy::Hybrid, 70, 0, 10.0),
+            sensor_rate: 20_000,
+            watchdog_periods: 2,
+            mlockall: true,
+            required: false,
+            cpu_dma_latency: true,
+        }
+    }
+}

@@ -1,0 +1,26 @@
+//! Ports and timing of the current loop: sensors and current setpoint in, switch command out.
+
+use fjstack_contract::messages::{services, CurrentSetpoint, RoleId, SensorSample, SwitchCommand};
+use fjstack_current_loop::CurrentRole;
+use fjstack_runtime::ports;
+use fjstack_runtime::process::{RoleError, RoleProcess, Upstream};
+use fjstack_runtime::Schedule;
+
+pub fn run() -> Result<(), RoleError> {
+    let mut p = RoleProcess::start(RoleId::Current, "current-loop")?;
+    let schedule = Schedule::new(&p.config.rates, p.args.controller);
+    let sensors = p.stack.subscriber::<SensorSample>(services::SENSORS)?;
+    let mut setpoint =
+        Upstream::<CurrentSetpoint>::new(&p, services::CURRENT_SETPOINT, schedule.torque)?;
+    let out = p
+        .stack
+        .publisher::<SwitchCommand>(services::SWITCH_COMMAND)?;
+    let mut role = CurrentRole::new();
+    let period_ns = 1_000_000_000 / u64::from(schedule.base_hz);
+    let settings = p.config.realtime.current.clone();
+    p.run_cycles("current-loop", &settings, period_ns, &sensors, |s| {
+        let sp = setpoint.at(s.header.tick)?;
+        ports::publish(&out, role.step(s, sp.as_ref()))?;
+        Ok(())
+    })
+}

@@ -1,0 +1,21 @@
+//! Ports and timing of the position loop: sensors in, torque setpoint out.
+
+use fjstack_contract::messages::{services, RoleId, SensorSample, TorqueSetpoint};
+use fjstack_position_loop::PositionRole;
+use fjstack_runtime::ports::{self};
+use fjstack_runtime::process::{RoleError, RoleProcess};
+
+pub fn run() -> Result<(), RoleError> {
+    let mut p = RoleProcess::start(RoleId::Position, "position-loop")?;
+    let sensors = p.stack.subscriber::<SensorSample>(services::SENSORS)?;
+    let out = p
+        .stack
+        .publisher::<TorqueSetpoint>(services::TORQUE_SETPOINT)?;
+    let mut role = PositionRole::new(&p.config);
+    let period_ns = 1_000_000_000 / u64::from(p.config.rates.position);
+    let settings = p.config.realtime.position.clone();
+    p.run_cycles("position-loop", &settings, period_ns, &sensors, |s| {
+        ports::publish(&out, role.step(s))?;
+        Ok(())
+    })
+}

@@ -1,0 +1,293 @@
+//! iceoryx2 ports of one stack: a node with the stack's own resource prefix, and typed
+//! publishers, subscribers and events on `fjstack/<stack-id>/<service>`.
+
+use fjstack_contract::messages::services;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use std::fmt::Debug;
+use std::time::Duration;
+
+/// A failure to set up or use a port.
+#[derive(Debug, thiserror::Error)]
+#[error("{what}: {message}")]
+pub struct PortError {
+    what: String,
+    message: String,
+}
+
+fn err(what: impl Into<String>) -> impl FnOnce(&dyn std::fmt::Display) -> PortError {
+    let what = what.into();
+    move |e| PortError {
+        what,
+        message: e.to_string(),
+    }
+}
+
+/// Checks a stack id: 1-32 characters of `[A-Za-z0-9_-]` (it becomes part of file names).
+pub fn valid_stack_id(id: &str) -> bool {
+    (1..=32).contains(&id.len())
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
+}
+
+/// The iceoryx2 resource prefix of a stack: its shared-memory and lock files start with it,
+/// which isolates stacks from each other and lets the supervisor remove exactly its own.
+pub fn resource_prefix(stack_id: &str) -> String {
+    format!("fjstack_{stack_id}_")
+}
+
+/// The iceoryx2 configuration of a stack.
+pub fn iceoryx_config(stack_id: &str) -> Result<Config, PortError> {
+    let mut config = Config::default();
+    let prefix = resource_prefix(stack_id);
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| err("resource prefix")(&format!("{e:?}")))?;
+    Ok(config)
+}
+
+/// Publisher of `T` on iceoryx2 IPC.
+pub type Pub<T> = Publisher<ipc::Service, T, ()>;
+/// Subscriber of `T` on iceoryx2 IPC.
+pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
+
+/// One process's view of a stack.
+pub struct Stack {
+    node: Node<ipc::Service>,
+    id: String,
+}
+
+/// Subscriber queue depth: holds the samples still in transit under the lockstep schedule.
+const BUFFER: usize = 4;
+
+impl Stack {
+    /// Joins stack `id` as node `name`. Signals are left to the caller.
+    pub fn join(id: &str, name: &str) -> Result<Self, PortError> {
+        if !valid_stack_id(id) {
+            return Err(err("stack id")(&format!(
+                "'{id}' is not 1-32 characters of [A-Za-z0-9_-]"
+            )));
+        }
+        let config = iceoryx_config(id)?;
+        let node_name = NodeName::new(name).map_err(|e| err("node name")(&format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| err(format!("node {name}"))(&e))?;
+        Ok(Self {
+            node,
+            id: id.to_owned(),
+        })
+    }
+
+    /// The node.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// The stack id.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    fn service_name(&self, service: &str) -> Result<ServiceName, PortError> {
+        let full = services::name(&self.id, service);
+        ServiceName::new(&full).map_err(|e| err(format!("service name {full}"))(&format!("{e:?}")))
+    }
+
+    fn pubsub<T: Debug + Copy + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        PortError,
+    > {
+        self.node
+            .service_builder(&self.service_name(service)?)
+            .publish_subscribe::<T>()
+            .max_publishers(2)
+            .max_subscribers(8)
+            .max_nodes(16)
+            .history_size(1)
+            .subscriber_max_buffer_size(BUFFER)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(format!("service {service}"))(&e))
+    }
+
+    /// A publisher on `service`.
+    pub fn publisher<T: Debug + Copy + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<Pub<T>, PortError> {
+        self.pubsub::<T>(service)?
+            .publisher_builder()
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| err(format!("publisher {service}"))(&e))
+    }
+
+    /// A subscriber on `service`.
+    pub fn subscriber<T: Debug + Copy + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<Sub<T>, PortError> {
+        self.pubsub::<T>(service)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| err(format!("subscriber {service}"))(&e))
+    }
+
+    fn event(
+        &self,
+        service: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, PortError> {
+        // A small id range keeps each wake-up's bitset drain cheap (iceoryx2.md).
+        self.node
+            .service_builder(&self.service_name(service)?)
+            .event()
+            .event_id_max_value(7)
+            .max_notifiers(8)
+            .max_listeners(4)
+            .max_nodes(16)
+            .open_or_create()
+            .map_err(|e| err(format!("event {service}"))(&e))
+    }
+
+    /// A notifier on event service `service`.
+    pub fn notifier(&self, service: &str) -> Result<Notifier<ipc::Service>, PortError> {
+        self.event(service)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| err(format!("notifier {service}"))(&e))
+    }
+
+    /// A listener on event service `service`.
+    pub fn listener(&self, service: &str) -> Result<Listener<ipc::Service>, PortError> {
+        self.event(service)?
+            .listener_builder()
+            .create()
+            .map_err(|e| err(format!("listener {service}"))(&e))
+    }
+}
+
+/// Publishes a copy of `value`. iceoryx2 0.10 makes one heap allocation per loan
+/// (iceoryx2.md, upstream issue 101); it is the only allocation on a loop's hot path and is
+/// counted separately by the allocation tests.
+#[inline]
+pub fn publish<T: Debug + Copy + ZeroCopySend>(p: &Pub<T>, value: T) -> Result<(), PortError> {
+    let sample = p.loan_uninit().map_err(|e| err("loan")(&e))?;
+    sample
+        .write_payload(value)
+        .send()
+        .map_err(|e| err("send")(&e))?;
+    Ok(())
+}
+
+/// Drains `s`, calling `f` for each sample in arrival order; returns how many there were.
+#[inline]
+pub fn drain<T: Debug + Copy + ZeroCopySend>(
+    s: &Sub<T>,
+    mut f: impl FnMut(&T),
+) -> Result<usize, PortError> {
+    let mut n = 0;
+    while let Some(sample) = s.receive().map_err(|e| err("receive")(&e))? {
+        f(&*sample);
+        n += 1;
+    }
+    Ok(n)
+}
+
+/// The newest sample of `s`, draining the rest.
+#[inline]
+pub fn latest<T: Debug + Copy + ZeroCopySend>(s: &Sub<T>) -> Result<Option<T>, PortError> {
+    let mut last = None;
+    drain(s, |v| last = Some(*v))?;
+    Ok(last)
+}
+
+/// Waits on `l` up to `timeout`; returns the event ids that arrived (bit i set for id i).
+pub fn wait_events(l: &Listener<ipc::Service>, timeout: Duration) -> Result<u8, PortError> {
+    let mut bits = 0u8;
+    l.timed_wait(|e| bits |= 1 << (e.id.as_value() & 7), timeout)
+        .map_err(|e| err("wait")(&e))?;
+    Ok(bits)
+}
+
+/// Takes the events already pending on `l` without blocking.
+pub fn take_events(l: &Listener<ipc::Service>) -> Result<u8, PortError> {
+    let mut bits = 0u8;
+    l.try_wait(|e| bits |= 1 << (e.id.as_value() & 7))
+        .map_err(|e| err("wait")(&e))?;
+    Ok(bits)
+}
+
+/// Notifies `n` with event id `id` (0-7).
+#[inline]
+pub fn notify(n: &Notifier<ipc::Service>, id: usize) -> Result<(), PortError> {
+    n.notify_with_custom_event_id(EventId::new(id))
+        .map_err(|e| err("notify")(&e))?;
+    Ok(())
+}
+
+/// Removes this stack's iceoryx2 files (shared memory and lock files). Only for a stack whose
+/// processes have all exited.
+pub fn remove_stack_files(stack_id: &str) -> usize {
+    let prefix = resource_prefix(stack_id);
+    let mut removed = 0;
+    for dir in [
+        "/dev/shm",
+        "/tmp/iceoryx2",
+        "/tmp/iceoryx2/nodes",
+        "/tmp/iceoryx2/services",
+    ] {
+        removed += remove_matching(std::path::Path::new(dir), &prefix);
+    }
+    removed
+}
+
+fn remove_matching(dir: &std::path::Path, prefix: &str) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut n = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        if name.to_string_lossy().starts_with(prefix) {
+            let p = e.path();
+            let ok = if p.is_dir() {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+            n += usize::from(ok.is_ok());
+        }
+    }
+    n
+}
+
+/// Lists the stack's iceoryx2 files still present (for tests and the supervisor's check).
+pub fn stack_files(stack_id: &str) -> Vec<std::path::PathBuf> {
+    let prefix = resource_prefix(stack_id);
+    let mut out = Vec::new();
+    for dir in [
+        "/dev/shm",
+        "/tmp/iceoryx2",
+        "/tmp/iceoryx2/nodes",
+        "/tmp/iceoryx2/services",
+    ] {
+        if let Ok(entries) = std::fs::read_dir(dir) {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    out.push(e.path());
+                }
+            }
+        }
+    }
+    out
+}

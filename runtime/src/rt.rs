@@ -1,0 +1,59 @@
+//! Real-time setup of a role's process (DESIGN.md section 5). Every setting the machine
+//! refuses is reported once; the run goes on without it unless the config requires it.
+
+use fjstack_contract::realtime::RoleRealtime;
+use thread_priority::{
+    set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy, ThreadPriority,
+    ThreadSchedulePolicy,
+};
+
+/// Applies `s` (and mlockall) to the calling thread and process; returns what was refused.
+pub fn apply(s: &RoleRealtime, mlockall: bool) -> Vec<String> {
+    let mut refused = Vec::new();
+    // SAFETY: prctl with PR_SET_TIMERSLACK takes a plain integer.
+    if unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong) } != 0 {
+        refused.push(format!(
+            "timer slack 1 ns: {}",
+            std::io::Error::last_os_error()
+        ));
+    }
+    if s.cpu >= 0 {
+        let id = s.cpu as usize;
+        let known = core_affinity::get_core_ids().is_some_and(|ids| ids.iter().any(|c| c.id == id));
+        if !known || !core_affinity::set_for_current(core_affinity::CoreId { id }) {
+            refused.push(format!("CPU affinity {id}: no such core or not allowed"));
+        }
+    }
+    if s.priority > 0 {
+        let priority = ThreadPriority::Crossplatform(s.priority.min(99).try_into().expect("0-99"));
+        let fifo = ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo);
+        let r = set_thread_priority_and_policy(thread_native_id(), priority, fifo);
+        if let Err(e) = r {
+            refused.push(format!("SCHED_FIFO priority {}: {e:?}", s.priority));
+        }
+    }
+    if mlockall {
+        // SAFETY: mlockall takes flags only.
+        if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+            refused.push(format!("mlockall: {}", std::io::Error::last_os_error()));
+        }
+    }
+    refused
+}
+
+/// Makes the kernel send SIGKILL to this process when its parent dies, so that no role
+/// outlives its supervisor.
+pub fn die_with_parent() {
+    // SAFETY: prctl with PR_SET_PDEATHSIG takes a signal number.
+    unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong) };
+}
+
+/// Holds /dev/cpu_dma_latency at 0 while the returned file stays open.
+pub fn hold_cpu_dma_latency() -> std::io::Result<std::fs::File> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")?;
+    f.write_all(&0i32.to_ne_bytes())?;
+    Ok(f)
+}

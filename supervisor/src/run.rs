@@ -1,0 +1,215 @@
+//! The `run` command: one case on the multi-process stack, reported in the same schema as
+//! `sim` plus the roles' timing.
+
+use crate::cli::{RunArgs, UsageError};
+use crate::plots;
+use crate::report::{CaseReport, RatesHz, RoleTiming, Timing};
+use crate::simulate::{case_dir, write_report};
+use crate::stack::{Ending, RoleSpec, StackRun};
+use anyhow::Context;
+use fjstack_contract::messages::RoleId;
+use fjstack_contract::{Config, Controller};
+use fjstack_plant::{telemetry, Tracking};
+use fjstack_runtime::process::ClockKind;
+use fjstack_runtime::Schedule;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// A checked `run` request.
+#[derive(Debug, Clone)]
+pub struct RunPlan {
+    /// Configuration of the case (stiffness and duration applied).
+    pub config: Config,
+    /// Controller.
+    pub controller: Controller,
+    /// Clock.
+    pub clock: ClockKind,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Stack id.
+    pub stack_id: String,
+}
+
+/// Turns the command line into a plan, or a usage error; nothing is written.
+pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
+    let mut config = crate::cli::load_config(args.config.as_deref(), args.profile)?
+        .with_stiffness(args.stiffness)?;
+    if let Some(d) = args.duration {
+        config.sim.duration = d;
+        config.validate()?;
+    }
+    let stack_id = args.stack_id.clone().unwrap_or_else(|| {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_millis());
+        format!("s{}-{}", std::process::id(), t % 100_000_000)
+    });
+    Ok(RunPlan {
+        config,
+        controller: args.controller,
+        clock: args.clock,
+        out: args.out.clone(),
+        stack_id,
+    })
+}
+
+/// Exit code of a run whose role failed.
+pub const EXIT_ROLE_FAILED: u8 = 3;
+/// Exit code of an interrupted run.
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// Runs the plan; returns the report's path and the process exit code.
+pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
+    let k = plan.config.plant.stiffness[0];
+    let dir = case_dir(plan.controller, k);
+    let case_out = plan.out.join(&dir);
+    std::fs::create_dir_all(&case_out)
+        .with_context(|| format!("creating {}", case_out.display()))?;
+    let config_path = case_out.join("config.toml");
+    std::fs::write(&config_path, plan.config.to_toml())
+        .with_context(|| format!("writing {}", config_path.display()))?;
+    let _ = std::fs::remove_file(case_out.join("tracking.json"));
+    let mut roles = vec![
+        RoleSpec {
+            name: "plant",
+            role: RoleId::Plant,
+        },
+        RoleSpec {
+            name: "position-loop",
+            role: RoleId::Position,
+        },
+        RoleSpec {
+            name: "torque-loop",
+            role: RoleId::Torque,
+        },
+    ];
+    if plan.controller.uses_current_loop() {
+        roles.push(RoleSpec {
+            name: "current-loop",
+            role: RoleId::Current,
+        });
+    }
+    let common_args = vec![
+        "--stack-id".into(),
+        plan.stack_id.clone(),
+        "--config".into(),
+        config_path.display().to_string(),
+        "--controller".into(),
+        plan.controller.name().into(),
+        "--clock".into(),
+        plan.clock.name().into(),
+    ];
+    let wall_limit = match plan.clock {
+        // Lockstep speed depends on the machine; a generous bound only catches a hang.
+        ClockKind::Lockstep => Duration::from_secs_f64(60.0 + plan.config.sim.duration * 300.0),
+        ClockKind::Realtime => Duration::from_secs_f64(10.0 + plan.config.sim.duration * 2.0),
+    };
+    let _dma = (plan.clock == ClockKind::Realtime && plan.config.realtime.cpu_dma_latency)
+        .then(fjstack_runtime::rt::hold_cpu_dma_latency)
+        .and_then(Result::ok);
+    let started = Instant::now();
+    let result = StackRun {
+        id: &plan.stack_id,
+        clock: plan.clock,
+        roles,
+        common_args,
+        plant_out: &case_out,
+        duration_s: plan.config.sim.duration,
+        wall_limit,
+    }
+    .run()?;
+    let wall = started.elapsed().as_secs_f64();
+    if !result.leftover_files.is_empty() {
+        eprintln!(
+            "warning: iceoryx2 files of stack {} remain: {:?}",
+            plan.stack_id, result.leftover_files
+        );
+    }
+    let code = match &result.ending {
+        Ending::Completed => 0,
+        Ending::Interrupted => EXIT_INTERRUPTED,
+        Ending::RoleFailed {
+            role,
+            after_s,
+            status,
+        } => {
+            eprintln!("error: role {role} failed {after_s:.3} s after the start ({status}); the plant was put in its safe state");
+            EXIT_ROLE_FAILED
+        }
+        Ending::NotReady(r) => {
+            eprintln!("error: roles not ready: {r}");
+            EXIT_ROLE_FAILED
+        }
+        Ending::TimedOut => {
+            eprintln!("error: the run exceeded its wall-clock limit of {wall_limit:?}");
+            EXIT_ROLE_FAILED
+        }
+    };
+    let tracking_path = case_out.join("tracking.json");
+    let mut cases = Vec::new();
+    if let Ok(text) = std::fs::read_to_string(&tracking_path) {
+        let tracking: Tracking =
+            serde_json::from_str(&text).context("reading the plant's tracking figures")?;
+        let tele = format!("{dir}/telemetry.csv");
+        let rows = telemetry::from_csv(&std::fs::read_to_string(plan.out.join(&tele))?)
+            .map_err(anyhow::Error::msg)?;
+        let title = format!(
+            "{} k = {k} Nm/rad ({}, {})",
+            plan.controller.name().to_uppercase(),
+            plan.config.profile.name(),
+            plan.clock.name()
+        );
+        let track = format!("{dir}/tracking.svg");
+        plots::tracking(&plan.out.join(&track), &title, &rows)?;
+        let torque = format!("{dir}/torque.svg");
+        plots::torque(
+            &plan.out.join(&torque),
+            &format!("{title}: joint-1 torque, 1-2 s"),
+            &rows,
+        )?;
+        let s = Schedule::new(&plan.config.rates, plan.controller);
+        let roles = result
+            .stats
+            .iter()
+            .map(|(name, st)| {
+                (
+                    name.clone(),
+                    RoleTiming {
+                        cycles: st.cycles,
+                        skipped_deadlines: st.skipped,
+                        deadline_misses: st.deadline_misses,
+                        rejected_inputs: st.rejected_inputs,
+                        cpu_s: st.cpu_ns as f64 * 1e-9,
+                        final_sample: st.last == 1,
+                    },
+                )
+            })
+            .collect();
+        let watchdog_trips = result.stats.get("plant").map_or(0, |p| p.watchdog_trips);
+        cases.push(CaseReport {
+            controller: plan.controller.name().into(),
+            stiffness: k,
+            rates_hz: RatesHz {
+                position: s.position_hz(),
+                torque: s.torque_hz(),
+                switching: f64::from(s.base_hz),
+            },
+            tracking,
+            telemetry: tele,
+            plots: vec![track, torque],
+            wall_s: wall,
+            timing: Some(Timing {
+                roles,
+                watchdog_trips,
+                stack_id: plan.stack_id.clone(),
+            }),
+        });
+    } else if code == 0 {
+        anyhow::bail!(
+            "the plant wrote no tracking figures ({})",
+            tracking_path.display()
+        );
+    }
+    let report = write_report(&plan.out, &plan.config, plan.clock.name(), cases)?;
+    Ok((report, code))
+}

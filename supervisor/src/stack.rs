@@ -1,0 +1,321 @@
+//! Process management of one stack run: spawn the roles next to our own executable, hand out
+//! the epoch, watch children and statistics, stop them (control stop, then SIGTERM, then
+//! SIGKILL), and remove the stack's iceoryx2 files.
+
+use fjstack_contract::messages::{
+    services, Control, ControlCommand, Header, RoleId, RoleStats, SampleRef,
+};
+use fjstack_runtime::monotonic_ns;
+use fjstack_runtime::ports::{self, Pub, Stack, Sub};
+use fjstack_runtime::process::ClockKind;
+use std::collections::BTreeMap;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Set by SIGINT / SIGTERM.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+/// Routes SIGINT and SIGTERM to a flag the monitor loop polls.
+pub fn catch_interrupts() {
+    let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
+    }
+}
+
+/// Whether the user asked us to stop.
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
+
+/// A role to start.
+#[derive(Debug, Clone)]
+pub struct RoleSpec {
+    /// Process name, also its node and statistics service name.
+    pub name: &'static str,
+    /// Role id.
+    pub role: RoleId,
+}
+
+/// How the run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ending {
+    /// The plant ran the whole duration (or its run diverged) and exited cleanly.
+    Completed,
+    /// The user interrupted the run.
+    Interrupted,
+    /// A role died or failed; the plant was put in its safe state.
+    RoleFailed {
+        /// Which role.
+        role: String,
+        /// Seconds after the start.
+        after_s: f64,
+        /// Its exit status.
+        status: String,
+    },
+    /// A role did not become ready in time.
+    NotReady(String),
+    /// The run took longer than its wall-clock limit.
+    TimedOut,
+}
+
+/// What a finished run left.
+#[derive(Debug)]
+pub struct RunResult {
+    /// How it ended.
+    pub ending: Ending,
+    /// The last statistics sample of each role.
+    pub stats: BTreeMap<String, RoleStats>,
+    /// iceoryx2 files of the stack still present after cleanup (should be none).
+    pub leftover_files: Vec<PathBuf>,
+}
+
+struct Running {
+    spec: RoleSpec,
+    child: Child,
+    exited: Option<ExitStatus>,
+}
+
+/// Everything needed to run one stack.
+pub struct StackRun<'a> {
+    /// Stack id.
+    pub id: &'a str,
+    /// Clock.
+    pub clock: ClockKind,
+    /// Roles to spawn.
+    pub roles: Vec<RoleSpec>,
+    /// Arguments every role gets (config, controller, clock, stack id).
+    pub common_args: Vec<String>,
+    /// The plant's output directory.
+    pub plant_out: &'a Path,
+    /// Trajectory duration (s).
+    pub duration_s: f64,
+    /// Give up after this much wall time.
+    pub wall_limit: Duration,
+}
+
+fn exe_dir() -> PathBuf {
+    std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+impl StackRun<'_> {
+    /// Runs the stack to its end; never leaves a child or an iceoryx2 file behind.
+    pub fn run(&self) -> anyhow::Result<RunResult> {
+        ports::remove_stack_files(self.id);
+        let stack = Stack::join(self.id, "supervisor")?;
+        let control = stack.publisher::<Control>(services::CONTROL)?;
+        let subs: Vec<(String, Sub<RoleStats>)> = self
+            .roles
+            .iter()
+            .map(|r| {
+                Ok((
+                    r.name.to_owned(),
+                    stack.subscriber::<RoleStats>(&format!("{}/{}", services::STATS, r.name))?,
+                ))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        let mut running = Vec::new();
+        let mut result = RunResult {
+            ending: Ending::Completed,
+            stats: BTreeMap::new(),
+            leftover_files: Vec::new(),
+        };
+        let spawned = self.spawn_all(&mut running);
+        if let Err(e) = spawned {
+            stop_all(&control, &mut running, ControlCommand::Stop);
+            drop(subs);
+            drop(stack);
+            ports::remove_stack_files(self.id);
+            return Err(e);
+        }
+        result.ending = self.supervise(&control, &subs, &mut running, &mut result.stats);
+        let cmd = if matches!(result.ending, Ending::RoleFailed { .. }) {
+            ControlCommand::SafeState
+        } else {
+            ControlCommand::Stop
+        };
+        stop_all(&control, &mut running, cmd);
+        for (name, s) in &subs {
+            let _ = ports::drain(s, |v| {
+                result.stats.insert(name.clone(), *v);
+            });
+        }
+        drop(subs);
+        drop(control);
+        drop(stack);
+        ports::remove_stack_files(self.id);
+        result.leftover_files = ports::stack_files(self.id);
+        Ok(result)
+    }
+
+    fn spawn_all(&self, running: &mut Vec<Running>) -> anyhow::Result<()> {
+        let dir = exe_dir();
+        for spec in &self.roles {
+            let exe = dir.join(spec.name);
+            let mut cmd = Command::new(&exe);
+            cmd.args(&self.common_args).stdin(Stdio::null());
+            if spec.role == RoleId::Plant {
+                cmd.arg("--out").arg(self.plant_out);
+            }
+            // Own process group: a Ctrl-C in the terminal reaches the supervisor only, which
+            // then stops the roles in order and still collects what they have.
+            cmd.process_group(0);
+            let child = cmd
+                .spawn()
+                .map_err(|e| anyhow::anyhow!("cannot start {}: {e}", exe.display()))?;
+            running.push(Running {
+                spec: spec.clone(),
+                child,
+                exited: None,
+            });
+        }
+        Ok(())
+    }
+
+    fn supervise(
+        &self,
+        control: &Pub<Control>,
+        subs: &[(String, Sub<RoleStats>)],
+        running: &mut [Running],
+        stats: &mut BTreeMap<String, RoleStats>,
+    ) -> Ending {
+        let start = Instant::now();
+        let collect = |stats: &mut BTreeMap<String, RoleStats>| {
+            for (name, s) in subs {
+                let _ = ports::drain(s, |v| {
+                    stats.insert(name.clone(), *v);
+                });
+            }
+        };
+        // Every role announces itself with a statistics sample once its ports are up.
+        while stats.len() < subs.len() {
+            collect(stats);
+            if let Some(e) = check_children(running, start) {
+                return e;
+            }
+            if interrupted() {
+                return Ending::Interrupted;
+            }
+            if start.elapsed() > Duration::from_secs(30) {
+                let missing: Vec<_> = subs
+                    .iter()
+                    .map(|s| s.0.as_str())
+                    .filter(|n| !stats.contains_key(*n))
+                    .collect();
+                return Ending::NotReady(missing.join(", "));
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        // One epoch for everyone, far enough ahead for all roles to see the command.
+        let epoch_ns = monotonic_ns() + 100_000_000;
+        send(control, ControlCommand::Run, epoch_ns, self.duration_s);
+        let begun = Instant::now();
+        loop {
+            collect(stats);
+            if let Some(e) = check_children(running, begun) {
+                return e;
+            }
+            if running
+                .iter()
+                .any(|r| r.spec.role == RoleId::Plant && r.exited.is_some())
+            {
+                return Ending::Completed;
+            }
+            if interrupted() {
+                return Ending::Interrupted;
+            }
+            if begun.elapsed() > self.wall_limit {
+                return Ending::TimedOut;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+fn send(control: &Pub<Control>, cmd: ControlCommand, epoch_ns: u64, duration_s: f64) {
+    let c = Control {
+        header: Header::new(
+            RoleId::Supervisor,
+            1,
+            0,
+            SampleRef::default(),
+            SampleRef::default(),
+        ),
+        command: cmd as u32,
+        _pad: 0,
+        epoch_ns,
+        duration_s,
+    };
+    let _ = ports::publish(control, c);
+}
+
+/// Reaps exited children; a role other than the plant exiting, or the plant failing, is a
+/// role failure.
+fn check_children(running: &mut [Running], start: Instant) -> Option<Ending> {
+    for r in running.iter_mut() {
+        if r.exited.is_none() {
+            if let Ok(Some(status)) = r.child.try_wait() {
+                r.exited = Some(status);
+                let clean = status.success() && r.spec.role == RoleId::Plant;
+                if !clean {
+                    return Some(Ending::RoleFailed {
+                        role: r.spec.name.to_owned(),
+                        after_s: start.elapsed().as_secs_f64(),
+                        status: status.to_string(),
+                    });
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Stop escalation: control command, then SIGTERM, then SIGKILL; every child is reaped.
+fn stop_all(control: &Pub<Control>, running: &mut [Running], cmd: ControlCommand) {
+    send(control, cmd, 0, 0.0);
+    let wait = |running: &mut [Running], limit: Duration| {
+        let t = Instant::now();
+        while t.elapsed() < limit {
+            let mut all = true;
+            for r in running.iter_mut() {
+                if r.exited.is_none() {
+                    match r.child.try_wait() {
+                        Ok(Some(s)) => r.exited = Some(s),
+                        _ => all = false,
+                    }
+                }
+            }
+            if all {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
+    };
+    if wait(running, Duration::from_secs(3)) {
+        return;
+    }
+    for r in running.iter().filter(|r| r.exited.is_none()) {
+        // SAFETY: kill with a pid of our own, unreaped child.
+        unsafe { libc::kill(r.child.id() as libc::pid_t, libc::SIGTERM) };
+    }
+    if wait(running, Duration::from_secs(2)) {
+        return;
+    }
+    for r in running.iter_mut().filter(|r| r.exited.is_none()) {
+        let _ = r.child.kill();
+        r.exited = r.child.wait().ok();
+    }
+}

@@ -1,0 +1,189 @@
+//! The multi-process stack end to end: lockstep equals offline bit for bit, a real-time run
+//! completes with every role cycling, a dying role puts the plant in its safe state, and
+//! nothing (process or iceoryx2 file) is left behind.
+
+use fjstack_tests::{processes_mentioning, read_json, stack_files, stack_id, supervisor, Scratch};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn assert_clean(id: &str) {
+    assert!(
+        processes_mentioning(id).is_empty(),
+        "processes left: {:?}",
+        processes_mentioning(id)
+    );
+    assert!(
+        stack_files(id).is_empty(),
+        "iceoryx2 files left: {:?}",
+        stack_files(id)
+    );
+}
+
+/// For each law and both stiffnesses of the default profile, `run --clock lockstep` and `sim`
+/// give byte-identical telemetry and equal tracking figures: the IPC path changes nothing.
+#[test]
+fn lockstep_equals_offline() {
+    let dir = Scratch::new("lockstep");
+    let sim_out = dir.arg("sim");
+    let o = supervisor(&["sim", "--out", &sim_out]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sim = read_json(&dir.path().join("sim/report.json"));
+    for ctrl in ["spa", "erf", "sme"] {
+        for k in ["10000", "1000"] {
+            let id = stack_id(&format!("ls-{ctrl}-{k}"));
+            let out = dir.arg(&format!("ls-{ctrl}-{k}"));
+            let o = supervisor(&[
+                "run",
+                "--clock",
+                "lockstep",
+                "--controller",
+                ctrl,
+                "--stiffness",
+                k,
+                "--out",
+                &out,
+                "--stack-id",
+                &id,
+            ]);
+            assert!(
+                o.status.success(),
+                "{ctrl} {k}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let case = format!("{ctrl}-k{k}/telemetry.csv");
+            let a = std::fs::read(dir.path().join("sim").join(&case)).unwrap();
+            let b = std::fs::read(dir.path().join(format!("ls-{ctrl}-{k}")).join(&case)).unwrap();
+            assert!(a.len() > 100_000);
+            assert!(
+                a == b,
+                "{ctrl} {k}: lockstep telemetry differs from offline"
+            );
+            let r = read_json(&dir.path().join(format!("ls-{ctrl}-{k}/report.json")));
+            assert_eq!(r["clock"], "lockstep");
+            let lt = &r["cases"][0]["tracking"];
+            let st = sim["cases"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|c| {
+                    c["controller"] == ctrl && c["stiffness"].as_f64() == k.parse::<f64>().ok()
+                })
+                .unwrap();
+            assert_eq!(lt, &st["tracking"], "{ctrl} {k}: tracking figures differ");
+            let roles = &r["cases"][0]["timing"]["roles"];
+            assert_eq!(
+                roles["plant"]["cycles"].as_u64(),
+                Some(80_000),
+                "{ctrl} {k}"
+            );
+            assert_eq!(
+                roles["position-loop"]["cycles"].as_u64(),
+                Some(4_000),
+                "{ctrl} {k}"
+            );
+            assert_clean(&id);
+        }
+    }
+}
+
+/// A 1-s real-time run completes, every role ran, and the stack leaves nothing behind.
+#[test]
+fn realtime_run_completes_and_cleans_up() {
+    let dir = Scratch::new("realtime");
+    let id = stack_id("rt");
+    let out = dir.arg("out");
+    let o = supervisor(&[
+        "run",
+        "--clock",
+        "realtime",
+        "--controller",
+        "sme",
+        "--duration",
+        "1",
+        "--out",
+        &out,
+        "--stack-id",
+        &id,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = read_json(&dir.path().join("out/report.json"));
+    assert_eq!(r["clock"], "realtime");
+    let roles = &r["cases"][0]["timing"]["roles"];
+    for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
+        let cycles = roles[role]["cycles"].as_u64().unwrap_or(0);
+        assert!(cycles > 0, "{role} did not run: {roles}");
+        assert_eq!(
+            roles[role]["final_sample"], true,
+            "{role} sent no final statistics"
+        );
+    }
+    // The plant's cycles plus the deadlines it skipped cover the run at the sensor rate.
+    let p = &roles["plant"];
+    let covered = p["cycles"].as_u64().unwrap() + p["skipped_deadlines"].as_u64().unwrap();
+    assert!(
+        covered >= 20_000,
+        "plant covered {covered} of 20000 sensor periods"
+    );
+    let t_end = r["cases"][0]["tracking"]["t_end_s"].as_f64().unwrap();
+    assert!(t_end >= 1.0, "the plant stopped at {t_end} s");
+    assert_clean(&id);
+}
+
+/// Killing a role mid-run ends the run with exit code 3, a message naming the role, the
+/// plant in its safe state, and no process or file left.
+#[test]
+fn dead_role_puts_the_stack_in_safe_state() {
+    let dir = Scratch::new("kill");
+    let id = stack_id("kill");
+    let out = dir.arg("out");
+    let bin = fjstack_tests::bin("supervisor");
+    let sup = Command::new(bin)
+        .args([
+            "run",
+            "--clock",
+            "realtime",
+            "--controller",
+            "spa",
+            "--duration",
+            "20",
+            "--out",
+            &out,
+            "--stack-id",
+            &id,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let victim = loop {
+        let found: Vec<_> = processes_mentioning(&id)
+            .into_iter()
+            .filter(|(_, c)| c.contains("current-loop "))
+            .collect();
+        if let Some((pid, _)) = found.first() {
+            break *pid;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "current-loop never started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    // SAFETY: sending a signal to a pid we found.
+    unsafe { libc_kill(victim as i32, 9) };
+    let output = sup.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("current-loop") && err.contains("safe state"),
+        "{err}"
+    );
+    assert_clean(&id);
+}
+
+extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
