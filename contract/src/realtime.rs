@@ -3,7 +3,11 @@
 //! The defaults are chosen for a 2-vCPU VM without PREEMPT_RT (machine.md): at most one
 //! process may spin, a sleep/wake costs 20-25 us of CPU, and host stalls of several ms happen
 //! whatever is set. The plant and the current loop run at the switching rate with the hybrid
-//! wait on different cores; the torque and position loops sleep.
+//! The plant is the one spinner (CPU 1): it integrates to the present and applies a command the
+//! moment it arrives. The innermost control loop (current loop, or the ERF torque loop) uses
+//! the hybrid wait on CPU 0 with a margin above this VM's typical wake-up latency (~40 us);
+//! the torque and position loops sleep on CPU 0 at higher priorities than the hybrid loop, so
+//! that their wake-ups preempt its spin.
 
 use serde::{Deserialize, Serialize};
 
@@ -70,10 +74,13 @@ impl Default for RealtimeParams {
             phase_us,
         };
         Self {
-            plant: role(WaitStrategy::Hybrid, 80, 1, 0.0),
-            position: role(WaitStrategy::Sleep, 50, 0, 10.0),
-            torque: role(WaitStrategy::Sleep, 60, 0, 10.0),
-            current: role(WaitStrategy::Hybrid, 70, 0, 10.0),
+            plant: role(WaitStrategy::Spin, 80, 1, 0.0),
+            position: role(WaitStrategy::Sleep, 76, 0, 10.0),
+            torque: role(WaitStrategy::Sleep, 75, 0, 10.0),
+            current: RoleRealtime {
+                margin_us: 40.0,
+                ..role(WaitStrategy::Hybrid, 70, 0, 10.0)
+            },
             sensor_rate: 20_000,
             watchdog_periods: 2,
             mlockall: true,

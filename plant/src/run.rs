@@ -127,6 +127,58 @@ fn stop_requested(p: &RoleProcess) -> Result<bool, RoleError> {
     ))
 }
 
+/// The plant on wall-clock time: integrates to the present, takes commands the moment it
+/// sees them, and models the drive's watchdog inside the integration, so a stall of the plant
+/// process itself (a host stall, RT throttling) is emulated as the drive would live it.
+struct LivePlant {
+    plant: PlantRole,
+    h_max: f64,
+    watchdog_ns: u64,
+    last_ns: u64,
+    last_cmd_ns: u64,
+    last_seq: u64,
+    tripped: bool,
+    trips: u64,
+    in_force: SwitchCommand,
+}
+
+impl LivePlant {
+    /// Integrates up to `now` with the switch states in force, tripping the watchdog at the
+    /// instant it would have fired.
+    fn integrate_to(&mut self, now: u64) {
+        if now <= self.last_ns {
+            return;
+        }
+        if self.watchdog_ns > 0 && !self.tripped && now > self.last_cmd_ns + self.watchdog_ns {
+            let trip_at = (self.last_cmd_ns + self.watchdog_ns).max(self.last_ns);
+            self.plant
+                .advance_by((trip_at - self.last_ns) as f64 * 1e-9, self.h_max);
+            self.plant.open_all();
+            self.in_force.legs = [[0; 3]; 2];
+            self.tripped = true;
+            self.trips += 1;
+            self.last_ns = trip_at;
+        }
+        self.plant
+            .advance_by((now - self.last_ns) as f64 * 1e-9, self.h_max);
+        self.last_ns = now;
+    }
+
+    /// Applies a command if it is fresh; the plant first integrates up to now with the old one.
+    fn take(&mut self, c: SwitchCommand) {
+        if c.header.seq == self.last_seq {
+            return;
+        }
+        let now = monotonic_ns();
+        self.integrate_to(now);
+        self.last_seq = c.header.seq;
+        self.plant.command(&c);
+        self.in_force = c;
+        self.last_cmd_ns = now;
+        self.tripped = false;
+    }
+}
+
 fn realtime(
     p: &mut RoleProcess,
     ports: &Ports,
@@ -142,8 +194,6 @@ fn realtime(
     };
     let period_ns = 1_000_000_000 / u64::from(rt.sensor_rate);
     let switching_ns = 1_000_000_000 / u64::from(config.rates.switching);
-    let watchdog_ns = u64::from(rt.watchdog_periods) * switching_ns;
-    let h_max = 1.0 / (f64::from(config.rates.switching) * f64::from(config.sim.rk4_substeps));
     let mut timer = Periodic::new(
         go.epoch_ns,
         (rt.plant.phase_us * 1e3) as u64,
@@ -151,54 +201,54 @@ fn realtime(
         rt.plant.wait,
         (rt.plant.margin_us * 1e3) as u64,
     );
-    let mut last_ns = go.epoch_ns;
-    let mut last_cmd_ns = go.epoch_ns;
-    let mut last_seq = 0;
-    let mut tripped = false;
-    let mut in_force = SwitchCommand {
-        header: fjstack_contract::messages::Header::new(
-            RoleId::Plant,
-            0,
-            0,
-            Default::default(),
-            Default::default(),
-        ),
-        legs: [[0; 3]; 2],
-        _pad: [0; 2],
-        tau_d_in: [0.0; 2],
-        tau_ref: [0.0; 2],
-        i_q_ref: [0.0; 2],
+    let mut live = LivePlant {
+        plant: plant.clone(),
+        h_max: 1.0 / (f64::from(config.rates.switching) * f64::from(config.sim.rk4_substeps)),
+        watchdog_ns: u64::from(rt.watchdog_periods) * switching_ns,
+        last_ns: go.epoch_ns,
+        last_cmd_ns: go.epoch_ns,
+        last_seq: 0,
+        tripped: false,
+        trips: 0,
+        in_force: SwitchCommand {
+            header: fjstack_contract::messages::Header::new(
+                RoleId::Plant,
+                0,
+                0,
+                Default::default(),
+                Default::default(),
+            ),
+            legs: [[0; 3]; 2],
+            _pad: [0; 2],
+            tau_d_in: [0.0; 2],
+            tau_ref: [0.0; 2],
+            i_q_ref: [0.0; 2],
+        },
     };
     let stats_every = (1_000_000_000 / period_ns).max(1);
+    let mut port_error = None;
     loop {
-        let wake = timer.wait();
+        let wake = timer.wait_polling(|| match ports::latest(&ports.commands) {
+            Ok(Some(c)) => live.take(c),
+            Ok(None) => {}
+            Err(e) => port_error = Some(e),
+        });
+        if let Some(e) = port_error.take() {
+            return Err(e.into());
+        }
         p.stats.skipped += wake.skipped;
-        let now = monotonic_ns().max(last_ns);
-        plant.advance_by((now - last_ns) as f64 * 1e-9, h_max);
-        last_ns = now;
+        let now = monotonic_ns();
+        live.integrate_to(now);
         if let Some(c) = ports::latest(&ports.commands)? {
-            if c.header.seq != last_seq {
-                last_seq = c.header.seq;
-                plant.command(&c);
-                in_force = c;
-                last_cmd_ns = now;
-                tripped = false;
-            }
+            live.take(c);
         }
-        // Inverter watchdog (MODEL.md 12): no fresh command for N switching periods opens
-        // every switch; the currents freewheel to zero instead of ramping on a stale state.
-        if watchdog_ns > 0 && !tripped && now - last_cmd_ns > watchdog_ns {
-            plant.open_all();
-            in_force.legs = [[0; 3]; 2];
-            tripped = true;
-            p.stats.watchdog_trips += 1;
-        }
-        let t = (now - go.epoch_ns) as f64 * 1e-9;
-        let s = plant.sample(wake.n, t);
+        let t = (live.last_ns - go.epoch_ns) as f64 * 1e-9;
+        let s = live.plant.sample(wake.n, t);
         ports::publish(&ports.sensors, s)?;
         ports::drain(&ports.setpoints, |sp| recorder.on_setpoint(sp))?;
         p.stats.cycles += 1;
-        if !recorder.on_tick(&s, &in_force, circle.angles_at(t)) || t >= config.sim.duration {
+        p.stats.watchdog_trips = live.trips;
+        if !recorder.on_tick(&s, &live.in_force, circle.angles_at(t)) || t >= config.sim.duration {
             break;
         }
         if monotonic_ns() > wake.deadline_ns + period_ns {
@@ -211,7 +261,8 @@ fn realtime(
             p.send_stats(false)?;
         }
     }
-    plant.open_all();
+    live.plant.open_all();
+    *plant = live.plant;
     Ok(())
 }
 

@@ -55,6 +55,12 @@ impl Periodic {
     /// Waits for the next deadline not yet passed. No allocation; the only syscalls are the
     /// clock read (vDSO) and clock_nanosleep.
     pub fn wait(&mut self) -> Wake {
+        self.wait_polling(|| {})
+    }
+
+    /// Like [`Self::wait`], calling `poll` while the wait spins (hybrid and spin strategies)
+    /// and once after a sleep: a spinning loop can react to inputs between its deadlines.
+    pub fn wait_polling(&mut self, mut poll: impl FnMut()) -> Wake {
         let now = monotonic_ns();
         let mut skipped = 0;
         // A deadline already behind us by more than a period was missed: skip to the newest.
@@ -66,14 +72,17 @@ impl Periodic {
         let n = self.next;
         let deadline = self.deadline(n);
         match self.wait {
-            WaitStrategy::Sleep => sleep_until(deadline),
+            WaitStrategy::Sleep => {
+                sleep_until(deadline);
+                poll();
+            }
             WaitStrategy::Hybrid => {
                 if deadline > self.margin_ns {
                     sleep_until(deadline - self.margin_ns);
                 }
-                spin_until(deadline);
+                spin_until(deadline, &mut poll);
             }
-            WaitStrategy::Spin => spin_until(deadline),
+            WaitStrategy::Spin => spin_until(deadline, &mut poll),
         }
         self.next += 1;
         Wake {
@@ -107,8 +116,9 @@ pub fn sleep_until(t_ns: u64) {
     }
 }
 
-fn spin_until(t_ns: u64) {
+fn spin_until(t_ns: u64, poll: &mut impl FnMut()) {
     while monotonic_ns() < t_ns {
+        poll();
         std::hint::spin_loop();
     }
 }
