@@ -4,7 +4,9 @@
 //! process may spin, a sleep/wake costs 20-25 us of CPU, and host stalls of several ms happen
 //! whatever is set. The plant and the current loop run at the switching rate with the hybrid
 //! The plant is the one spinner (CPU 1): it integrates to the present and applies a command the
-//! moment it arrives. The innermost control loop (current loop, or the ERF torque loop) uses
+//! moment it arrives. It spins under the default policy, not SCHED_FIFO: a FIFO spinner is
+//! throttled for 50 ms every second (sched_rt_runtime_us = 950000), which measured as 3000
+//! skipped periods in 4 s against 135 for the same loop under SCHED_OTHER on its own core. The innermost control loop (current loop, or the ERF torque loop) uses
 //! the hybrid wait on CPU 0 with a margin above this VM's typical wake-up latency (~40 us);
 //! the torque and position loops sleep on CPU 0 at higher priorities than the hybrid loop, so
 //! that their wake-ups preempt its spin.
@@ -74,7 +76,7 @@ impl Default for RealtimeParams {
             phase_us,
         };
         Self {
-            plant: role(WaitStrategy::Spin, 80, 1, 0.0),
+            plant: role(WaitStrategy::Spin, 0, 1, 0.0),
             position: role(WaitStrategy::Sleep, 76, 0, 10.0),
             torque: role(WaitStrategy::Sleep, 75, 0, 10.0),
             current: RoleRealtime {

@@ -107,7 +107,11 @@ fn ports_allocate_only_the_iceoryx2_loan() {
         let subscriber = stack.subscriber::<SensorSample>(services::SENSORS).unwrap();
         let notifier = stack.notifier(services::DONE).unwrap();
         let listener = stack.listener(services::DONE).unwrap();
-        let mut sample = PlantRole::new(Plant::new(Config::preset(Profile::Default).plant, [0.0, 1.0])).sample(0, 0.0);
+        let mut sample = PlantRole::new(Plant::new(
+            Config::preset(Profile::Default).plant,
+            [0.0, 1.0],
+        ))
+        .sample(0, 0.0);
         // Start-up: the first exchange maps the peer's memory.
         for _ in 0..3 {
             ports::publish(&publisher, sample).unwrap();
@@ -129,7 +133,10 @@ fn ports_allocate_only_the_iceoryx2_loan() {
                 ports::latest(&subscriber).unwrap().unwrap();
             }
         });
-        assert_eq!(tx, n, "expected one allocation per loan, got {tx} for {n} publishes");
+        assert_eq!(
+            tx, n,
+            "expected one allocation per loan, got {tx} for {n} publishes"
+        );
         let ev = count(|| {
             for _ in 0..n {
                 ports::notify(&notifier, 1).unwrap();
