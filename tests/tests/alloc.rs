@@ -64,13 +64,13 @@ fn role_steps_do_not_allocate() {
         let (mut sp, mut cs) = (None, None);
         let mut tick = |k: u64| {
             let s = plant.sample(k, k as f64 / 20_000.0);
-            if k % 20 == 0 {
+            if k.is_multiple_of(20) {
                 let out = position.step(&s);
                 recorder.on_setpoint(&out);
                 sp = Some(out);
             }
             let mut cmd = None;
-            if k % 2 == 0 || ctrl == Controller::Erf {
+            if k.is_multiple_of(2) || ctrl == Controller::Erf {
                 match torque.step(&s, sp.as_ref()) {
                     TorqueOutput::Current(c) => cs = Some(c),
                     TorqueOutput::Switch(c) => cmd = Some(c),
