@@ -92,7 +92,12 @@ fn role_steps_do_not_allocate() {
 fn waker_does_not_allocate() {
     let mut p = Periodic::new(monotonic_ns(), 0, 100_000, WaitStrategy::Sleep, 0);
     p.wait();
-    assert_eq!(count(|| (0..200).for_each(|_| drop(p.wait()))), 0);
+    assert_eq!(
+        count(|| (0..200).for_each(|_| {
+            p.wait();
+        })),
+        0
+    );
 }
 
 /// Publish and take-latest over iceoryx2 after start-up: receive allocates nothing, each
