@@ -261,6 +261,11 @@ fn realtime(
             p.send_stats(false)?;
         }
     }
+    // Deadlines that passed while the last cycle ran late count as skipped, so that cycles
+    // plus skipped deadlines are exactly the sensor periods up to the last sample.
+    p.stats.skipped = timer
+        .deadlines_until(live.last_ns)
+        .saturating_sub(p.stats.cycles);
     live.plant.open_all();
     *plant = live.plant;
     Ok(())

@@ -131,10 +131,12 @@ fn realtime_run_completes_and_cleans_up() {
     let covered = p["cycles"].as_u64().unwrap() + p["skipped_deadlines"].as_u64().unwrap();
     let tracking = &r["cases"][0]["tracking"];
     let t_end = tracking["t_end_s"].as_f64().unwrap();
-    let periods = (t_end * 20_000.0).floor() as u64;
+    // Deadlines at 0, 50 us, ... up to the last sample: floor(t_end rate) + 1 (+-1 for the
+    // rounding of t_end to a float).
+    let periods = (t_end * 20_000.0).floor() as u64 + 1;
     assert!(
-        covered > periods,
-        "plant covered {covered} sensor periods of {periods} in {t_end} s"
+        covered.abs_diff(periods) <= 1,
+        "plant covered {covered} sensor periods, {periods} passed in {t_end} s"
     );
     if tracking["diverged"] == false {
         assert!(t_end >= 1.0, "the plant stopped at {t_end} s");
