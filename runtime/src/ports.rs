@@ -235,59 +235,38 @@ pub fn notify(n: &Notifier<ipc::Service>, id: usize) -> Result<(), PortError> {
     Ok(())
 }
 
-/// Removes this stack's iceoryx2 files (shared memory and lock files). Only for a stack whose
-/// processes have all exited.
-pub fn remove_stack_files(stack_id: &str) -> usize {
-    let prefix = resource_prefix(stack_id);
-    let mut removed = 0;
-    for dir in [
-        "/dev/shm",
-        "/tmp/iceoryx2",
-        "/tmp/iceoryx2/nodes",
-        "/tmp/iceoryx2/services",
-    ] {
-        removed += remove_matching(std::path::Path::new(dir), &prefix);
-    }
-    removed
-}
+/// Directories where iceoryx2 keeps a stack's files.
+const RESOURCE_DIRS: [&str; 4] = [
+    "/dev/shm",
+    "/tmp/iceoryx2",
+    "/tmp/iceoryx2/nodes",
+    "/tmp/iceoryx2/services",
+];
 
-fn remove_matching(dir: &std::path::Path, prefix: &str) -> usize {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return 0;
-    };
-    let mut n = 0;
-    for e in entries.flatten() {
-        let name = e.file_name();
-        if name.to_string_lossy().starts_with(prefix) {
-            let p = e.path();
-            let ok = if p.is_dir() {
-                std::fs::remove_dir_all(&p)
-            } else {
-                std::fs::remove_file(&p)
-            };
-            n += usize::from(ok.is_ok());
-        }
-    }
-    n
-}
-
-/// Lists the stack's iceoryx2 files still present (for tests and the supervisor's check).
+/// Lists the stack's iceoryx2 files still present.
 pub fn stack_files(stack_id: &str) -> Vec<std::path::PathBuf> {
     let prefix = resource_prefix(stack_id);
-    let mut out = Vec::new();
-    for dir in [
-        "/dev/shm",
-        "/tmp/iceoryx2",
-        "/tmp/iceoryx2/nodes",
-        "/tmp/iceoryx2/services",
-    ] {
-        if let Ok(entries) = std::fs::read_dir(dir) {
-            for e in entries.flatten() {
-                if e.file_name().to_string_lossy().starts_with(&prefix) {
-                    out.push(e.path());
-                }
+    RESOURCE_DIRS
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flat_map(|entries| entries.flatten())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .map(|e| e.path())
+        .collect()
+}
+
+/// Removes this stack's iceoryx2 files (shared memory and lock files); returns how many.
+/// Only for a stack whose processes have all exited.
+pub fn remove_stack_files(stack_id: &str) -> usize {
+    stack_files(stack_id)
+        .iter()
+        .filter(|p| {
+            if p.is_dir() {
+                std::fs::remove_dir_all(p)
+            } else {
+                std::fs::remove_file(p)
             }
-        }
-    }
-    out
+            .is_ok()
+        })
+        .count()
 }

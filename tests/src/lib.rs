@@ -95,23 +95,7 @@ pub fn processes_mentioning(needle: &str) -> Vec<(u32, String)> {
     found
 }
 
-/// iceoryx2 files of a stack (its resource prefix is `fjstack_<id>_`).
+/// iceoryx2 files of a stack still present.
 pub fn stack_files(id: &str) -> Vec<PathBuf> {
-    let prefix = format!("fjstack_{id}_");
-    let mut out = Vec::new();
-    for dir in [
-        "/dev/shm",
-        "/tmp/iceoryx2",
-        "/tmp/iceoryx2/nodes",
-        "/tmp/iceoryx2/services",
-    ] {
-        if let Ok(entries) = std::fs::read_dir(dir) {
-            for e in entries.flatten() {
-                if e.file_name().to_string_lossy().starts_with(&prefix) {
-                    out.push(e.path());
-                }
-            }
-        }
-    }
-    out
+    fjstack_runtime::ports::stack_files(id)
 }
