@@ -208,6 +208,46 @@ pub struct Control {
     pub duration_s: f64,
 }
 
+/// Percentile summary of one latency histogram (ns).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fjstack::HistSummary.v1")]
+pub struct HistSummary {
+    /// Median.
+    pub p50: u64,
+    /// 90th percentile.
+    pub p90: u64,
+    /// 99th percentile.
+    pub p99: u64,
+    /// 99.9th percentile.
+    pub p999: u64,
+    /// Largest value.
+    pub max: u64,
+    /// Number of values.
+    pub count: u64,
+}
+
+/// Slots of [`RoleStats::hists`].
+pub mod hist {
+    /// Actual wake - scheduled deadline.
+    pub const WAKE_LATENESS: usize = 0;
+    /// Publish of the output - wake.
+    pub const COMPUTE: usize = 1;
+    /// Wake - previous wake.
+    pub const PERIOD: usize = 2;
+    /// Sensor sample taken - its publish stamp (the plant: unused).
+    pub const HOP_SENSORS: usize = 3;
+    /// Upstream output taken - its publish stamp (torque setpoint, current setpoint, or at the
+    /// plant the switch command).
+    pub const HOP_UPSTREAM: usize = 4;
+    /// Plant: actuation - stamp of the sample the position loop used behind the command.
+    pub const CASCADE_POSITION: usize = 5;
+    /// Plant: actuation - stamp of the sample the innermost loop used.
+    pub const CASCADE_INNER: usize = 6;
+    /// Number of slots.
+    pub const COUNT: usize = 7;
+}
+
 /// A role's statistics, sent periodically and once at the end.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -231,6 +271,8 @@ pub struct RoleStats {
     pub last: u32,
     /// Explicit padding, zero.
     pub _pad: u32,
+    /// Latency histograms (ns), by the slots of [`hist`]; empty slots have count 0.
+    pub hists: [HistSummary; hist::COUNT],
 }
 
 /// Service names of a stack: `fjstack/<stack-id>/<service>`.
@@ -262,10 +304,15 @@ pub mod services {
 pub trait WithHeader {
     /// The header.
     fn header(&self) -> &Header;
+    /// The header, to stamp it.
+    fn header_mut(&mut self) -> &mut Header;
 }
 
 macro_rules! with_header {
-    ($($t:ty),*) => {$(impl WithHeader for $t { fn header(&self) -> &Header { &self.header } })*};
+    ($($t:ty),*) => {$(impl WithHeader for $t {
+        fn header(&self) -> &Header { &self.header }
+        fn header_mut(&mut self) -> &mut Header { &mut self.header }
+    })*};
 }
 with_header!(
     SensorSample,

@@ -9,6 +9,7 @@
 //! Either way it records the tracking figures and the telemetry of the run, and writes them
 //! into its output directory when the run ends.
 
+use fjstack_contract::messages::hist;
 use fjstack_contract::messages::{
     services, ControlCommand, RoleId, SensorSample, SwitchCommand, TorqueSetpoint,
 };
@@ -17,6 +18,7 @@ use fjstack_plant::{telemetry, Plant, PlantRole, Recorder};
 use fjstack_position_loop::Circle;
 use fjstack_runtime::ports::{self, Pub, Sub};
 use fjstack_runtime::process::{done_id, ClockKind, RoleError, RoleProcess};
+use fjstack_runtime::stats::Timers;
 use fjstack_runtime::{monotonic_ns, Periodic, Schedule};
 use std::path::Path;
 use std::time::Duration;
@@ -77,7 +79,7 @@ fn lockstep(
     let (dt, nsub) = (schedule.tick_s(), config.sim.rk4_substeps);
     for k in 0..schedule.ticks_in(config.sim.duration) {
         let s = plant.sample(k, schedule.time_of(k));
-        ports::publish(&ports.sensors, s)?;
+        ports::publish_stamped(&ports.sensors, s)?;
         let mut expected = 0u8;
         if Schedule::due(k, schedule.position) {
             ports::notify(&wake_position, 0)?;
@@ -165,11 +167,26 @@ impl LivePlant {
     }
 
     /// Applies a command if it is fresh; the plant first integrates up to now with the old one.
-    fn take(&mut self, c: SwitchCommand) {
+    /// Records the command's hop and the cascade latency at actuation: the age of the sample
+    /// behind the torque setpoint, and of the sample the innermost loop used.
+    fn take(&mut self, c: SwitchCommand, timers: &mut Timers) {
         if c.header.seq == self.last_seq {
             return;
         }
         let now = monotonic_ns();
+        timers.record(hist::HOP_UPSTREAM, now.saturating_sub(c.header.stamp_ns));
+        if c.header.origin.stamp_ns > 0 {
+            timers.record(
+                hist::CASCADE_POSITION,
+                now.saturating_sub(c.header.origin.stamp_ns),
+            );
+        }
+        if c.header.input.stamp_ns > 0 {
+            timers.record(
+                hist::CASCADE_INNER,
+                now.saturating_sub(c.header.input.stamp_ns),
+            );
+        }
         self.integrate_to(now);
         self.last_seq = c.header.seq;
         self.plant.command(&c);
@@ -228,8 +245,9 @@ fn realtime(
     let stats_every = (1_000_000_000 / period_ns).max(1);
     let mut port_error = None;
     loop {
+        let timers = &mut p.timers;
         let wake = timer.wait_polling(|| match ports::latest(&ports.commands) {
-            Ok(Some(c)) => live.take(c),
+            Ok(Some(c)) => live.take(c, timers),
             Ok(None) => {}
             Err(e) => port_error = Some(e),
         });
@@ -237,14 +255,17 @@ fn realtime(
             return Err(e.into());
         }
         p.stats.skipped += wake.skipped;
+        p.timers.wake(wake.deadline_ns, wake.woke_ns);
         let now = monotonic_ns();
         live.integrate_to(now);
         if let Some(c) = ports::latest(&ports.commands)? {
-            live.take(c);
+            live.take(c, &mut p.timers);
         }
         let t = (live.last_ns - go.epoch_ns) as f64 * 1e-9;
         let s = live.plant.sample(wake.n, t);
-        ports::publish(&ports.sensors, s)?;
+        ports::publish_stamped(&ports.sensors, s)?;
+        p.timers
+            .record(hist::COMPUTE, monotonic_ns() - wake.woke_ns);
         ports::drain(&ports.setpoints, |sp| recorder.on_setpoint(sp))?;
         p.stats.cycles += 1;
         p.stats.watchdog_trips = live.trips;

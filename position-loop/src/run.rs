@@ -14,8 +14,8 @@ pub fn run() -> Result<(), RoleError> {
     let mut role = PositionRole::new(&p.config);
     let period_ns = 1_000_000_000 / u64::from(p.config.rates.position);
     let settings = p.config.realtime.position.clone();
-    p.run_cycles("position-loop", &settings, period_ns, &sensors, |s| {
-        ports::publish(&out, role.step(s))?;
+    p.run_cycles("position-loop", &settings, period_ns, &sensors, |s, _| {
+        ports::publish_stamped(&out, role.step(s))?;
         Ok(())
     })
 }

@@ -8,6 +8,7 @@ pub mod ports;
 pub mod process;
 pub mod rt;
 pub mod schedule;
+pub mod stats;
 
 pub use clock::{monotonic_ns, process_cpu_ns, Clock, MonotonicClock, SimClock};
 pub use periodic::{Periodic, WaitStrategy, Wake};

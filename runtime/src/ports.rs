@@ -189,6 +189,16 @@ pub fn publish<T: Debug + Copy + ZeroCopySend>(p: &Pub<T>, value: T) -> Result<(
     Ok(())
 }
 
+/// Stamps `value`'s header with CLOCK_MONOTONIC now and publishes it.
+#[inline]
+pub fn publish_stamped<T>(p: &Pub<T>, mut value: T) -> Result<(), PortError>
+where
+    T: Debug + Copy + ZeroCopySend + fjstack_contract::messages::WithHeader,
+{
+    value.header_mut().stamp_ns = crate::clock::monotonic_ns();
+    publish(p, value)
+}
+
 /// Drains `s`, calling `f` for each sample in arrival order; returns how many there were.
 #[inline]
 pub fn drain<T: Debug + Copy + ZeroCopySend>(

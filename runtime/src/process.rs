@@ -3,7 +3,9 @@
 
 use crate::ports::{self, PortError, Pub, Stack, Sub};
 use crate::rt;
+use crate::stats::Timers;
 use clap::{Parser, ValueEnum};
+use fjstack_contract::messages::hist;
 use fjstack_contract::messages::{
     services, Control, ControlCommand, Header, RoleId, RoleStats, SampleRef,
 };
@@ -85,6 +87,8 @@ pub struct RoleProcess {
     stats_pub: Pub<RoleStats>,
     /// Statistics so far; the role updates the counters.
     pub stats: RoleStats,
+    /// Latency histograms (real-time clock).
+    pub timers: Timers,
 }
 
 impl RoleProcess {
@@ -116,6 +120,7 @@ impl RoleProcess {
             watchdog_trips: 0,
             last: 0,
             _pad: 0,
+            hists: Default::default(),
         };
         Ok(Self {
             args,
@@ -125,6 +130,7 @@ impl RoleProcess {
             control,
             stats_pub,
             stats,
+            timers: Timers::new(),
         })
     }
 
@@ -167,6 +173,7 @@ impl RoleProcess {
         self.stats.header.seq += 1;
         self.stats.cpu_ns = crate::clock::process_cpu_ns();
         self.stats.last = u32::from(last);
+        self.stats.hists = self.timers.summaries();
         ports::publish(&self.stats_pub, self.stats)?;
         Ok(())
     }
@@ -187,7 +194,10 @@ impl RoleProcess {
         rt_settings: &RoleRealtime,
         period_ns: u64,
         sensors: &Sub<fjstack_contract::messages::SensorSample>,
-        mut cycle: impl FnMut(&fjstack_contract::messages::SensorSample) -> Result<(), RoleError>,
+        mut cycle: impl FnMut(
+            &fjstack_contract::messages::SensorSample,
+            &mut Timers,
+        ) -> Result<(), RoleError>,
     ) -> Result<(), RoleError> {
         match self.args.clock {
             ClockKind::Lockstep => {
@@ -200,7 +210,7 @@ impl RoleProcess {
                     let woken = ports::wait_events(&tick, Duration::from_millis(20))?;
                     if woken != 0 {
                         if let Some(s) = ports::latest(sensors)? {
-                            cycle(&s)?;
+                            cycle(&s, &mut self.timers)?;
                             self.stats.cycles += 1;
                         }
                         ports::notify(&done, done_id(self.role))?;
@@ -223,11 +233,21 @@ impl RoleProcess {
                 let mut timer =
                     crate::Periodic::new(go.epoch_ns, phase, period_ns, rt_settings.wait, margin);
                 let stats_every = (1_000_000_000 / period_ns).max(1);
+                let mut last_sample = 0;
                 loop {
                     let wake = timer.wait();
                     self.stats.skipped += wake.skipped;
+                    self.timers.wake(wake.deadline_ns, wake.woke_ns);
                     if let Some(s) = ports::latest(sensors)? {
-                        cycle(&s)?;
+                        if s.header.seq != last_sample {
+                            last_sample = s.header.seq;
+                            let taken = crate::clock::monotonic_ns();
+                            self.timers
+                                .record(hist::HOP_SENSORS, taken.saturating_sub(s.header.stamp_ns));
+                        }
+                        cycle(&s, &mut self.timers)?;
+                        self.timers
+                            .record(hist::COMPUTE, crate::clock::monotonic_ns() - wake.woke_ns);
                     }
                     self.stats.cycles += 1;
                     if crate::clock::monotonic_ns() > wake.deadline_ns + period_ns {
@@ -290,9 +310,10 @@ where
         })
     }
 
-    /// The input to use at base tick `k`.
+    /// The input to use at base tick `k`; in real time each new sample's hop latency goes
+    /// into `timers`.
     #[inline]
-    pub fn at(&mut self, k: u64) -> Result<Option<T>, RoleError> {
+    pub fn at(&mut self, k: u64, timers: &mut Timers) -> Result<Option<T>, RoleError> {
         let (mailbox, newest, period, lockstep) = (
             &mut self.mailbox,
             &mut self.newest,
@@ -303,6 +324,11 @@ where
             if lockstep {
                 mailbox.post(m.header().tick, period, *m);
             } else {
+                let taken = crate::clock::monotonic_ns();
+                timers.record(
+                    hist::HOP_UPSTREAM,
+                    taken.saturating_sub(m.header().stamp_ns),
+                );
                 *newest = Some(*m);
             }
         })?;

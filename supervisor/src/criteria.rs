@@ -39,10 +39,14 @@ pub struct Verdict {
 const K_HIGH: f64 = 1e4;
 const K_LOW: f64 = 1e3;
 
+/// The case of `ctrl` at `k`, if it ran the whole trajectory (or diverged trying): a shorter
+/// run does not cover the windows the criteria are defined on.
 fn find<'a>(cases: &'a [CaseReport], ctrl: &str, k: f64) -> Option<&'a CaseReport> {
-    cases
-        .iter()
-        .find(|c| c.controller == ctrl && c.stiffness == k)
+    cases.iter().find(|c| {
+        c.controller == ctrl
+            && c.stiffness == k
+            && (c.tracking.diverged || c.tracking.t_end_s >= 3.99)
+    })
 }
 
 struct Judge {
@@ -52,7 +56,10 @@ struct Judge {
 impl Judge {
     fn push(&mut self, id: &str, claim: &str, result: Option<(bool, String)>, required: bool) {
         let (outcome, detail) = match result {
-            None => (Outcome::NotApplicable, "cases not run".to_owned()),
+            None => (
+                Outcome::NotApplicable,
+                "its cases were not run over the whole 4-s trajectory".to_owned(),
+            ),
             Some((ok, d)) if !required => (
                 Outcome::NotRequired,
                 format!("{} ({d})", if ok { "holds" } else { "does not hold" }),

@@ -58,18 +58,66 @@ pub struct CaseReport {
     pub timing: Option<Timing>,
 }
 
-/// Timing of a multi-process run.
+/// A latency distribution (us), from one HdrHistogram.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Hist {
+    /// Median (us).
+    pub p50: f64,
+    /// 90th percentile (us).
+    pub p90: f64,
+    /// 99th percentile (us).
+    pub p99: f64,
+    /// 99.9th percentile (us).
+    pub p999: f64,
+    /// Largest value (us).
+    pub max: f64,
+    /// Number of values.
+    pub count: u64,
+}
+
+impl From<fjstack_contract::messages::HistSummary> for Hist {
+    fn from(h: fjstack_contract::messages::HistSummary) -> Self {
+        let us = |ns: u64| ns as f64 * 1e-3;
+        Self {
+            p50: us(h.p50),
+            p90: us(h.p90),
+            p99: us(h.p99),
+            p999: us(h.p999),
+            max: us(h.max),
+            count: h.count,
+        }
+    }
+}
+
+/// Timing of a multi-process run (docs/REPORT.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Timing {
     /// Per role, by process name.
     pub roles: std::collections::BTreeMap<String, RoleTiming>,
+    /// Hop latency per service, `<producer>-><consumer>`: the consumer's take time minus the
+    /// producer's publish stamp.
+    pub hops_us: std::collections::BTreeMap<String, Hist>,
+    /// Age of information at actuation.
+    pub cascade_latency_us: Cascade,
     /// Inverter watchdog trips in the plant.
     pub watchdog_trips: u64,
+    /// Phase offsets of the roles' deadlines (us).
+    pub phase_us: std::collections::BTreeMap<String, f64>,
     /// The stack id the run used.
     pub stack_id: String,
 }
 
-/// One role's counters.
+/// Cascade latency at actuation.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Cascade {
+    /// Actuation - stamp of the sensor sample the position loop used for the torque setpoint
+    /// behind the applied command.
+    pub position_to_actuation: Hist,
+    /// Actuation - stamp of the sample the innermost loop used.
+    pub inner_to_actuation: Hist,
+}
+
+/// One role's counters and distributions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RoleTiming {
     /// Cycles run.
@@ -84,4 +132,10 @@ pub struct RoleTiming {
     pub cpu_s: f64,
     /// Whether the role's final statistics arrived (false: it was killed).
     pub final_sample: bool,
+    /// Actual wake - scheduled deadline.
+    pub wake_lateness_us: Hist,
+    /// Publish - wake.
+    pub compute_us: Hist,
+    /// Wake - previous wake.
+    pub period_us: Hist,
 }

@@ -3,15 +3,17 @@
 
 use crate::cli::{RunArgs, UsageError};
 use crate::plots;
-use crate::report::{CaseReport, RatesHz, RoleTiming, Timing};
+use crate::report::{Cascade, CaseReport, Hist, RatesHz, RoleTiming, Timing};
 use crate::simulate::{case_dir, write_report};
 use crate::stack::{Ending, RoleSpec, StackRun};
 use anyhow::Context;
 use fjstack_contract::messages::RoleId;
+use fjstack_contract::messages::{hist, RoleStats};
 use fjstack_contract::{Config, Controller};
 use fjstack_plant::{telemetry, Tracking};
 use fjstack_runtime::process::ClockKind;
 use fjstack_runtime::Schedule;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -168,24 +170,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             &rows,
         )?;
         let s = Schedule::new(&plan.config.rates, plan.controller);
-        let roles = result
-            .stats
-            .iter()
-            .map(|(name, st)| {
-                (
-                    name.clone(),
-                    RoleTiming {
-                        cycles: st.cycles,
-                        skipped_deadlines: st.skipped,
-                        deadline_misses: st.deadline_misses,
-                        rejected_inputs: st.rejected_inputs,
-                        cpu_s: st.cpu_ns as f64 * 1e-9,
-                        final_sample: st.last == 1,
-                    },
-                )
-            })
-            .collect();
-        let watchdog_trips = result.stats.get("plant").map_or(0, |p| p.watchdog_trips);
+        let timing = timing(plan, &result.stats);
         cases.push(CaseReport {
             controller: plan.controller.name().into(),
             stiffness: k,
@@ -198,11 +183,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             telemetry: tele,
             plots: vec![track, torque],
             wall_s: wall,
-            timing: Some(Timing {
-                roles,
-                watchdog_trips,
-                stack_id: plan.stack_id.clone(),
-            }),
+            timing: Some(timing),
         });
     } else if code == 0 {
         anyhow::bail!(
@@ -212,4 +193,79 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
     }
     let report = write_report(&plan.out, &plan.config, plan.clock.name(), cases)?;
     Ok((report, code))
+}
+
+/// The report's timing object from the roles' final statistics.
+fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
+    let roles = stats
+        .iter()
+        .map(|(name, st)| {
+            (
+                name.clone(),
+                RoleTiming {
+                    cycles: st.cycles,
+                    skipped_deadlines: st.skipped,
+                    deadline_misses: st.deadline_misses,
+                    rejected_inputs: st.rejected_inputs,
+                    cpu_s: st.cpu_ns as f64 * 1e-9,
+                    final_sample: st.last == 1,
+                    wake_lateness_us: st.hists[hist::WAKE_LATENESS].into(),
+                    compute_us: st.hists[hist::COMPUTE].into(),
+                    period_us: st.hists[hist::PERIOD].into(),
+                },
+            )
+        })
+        .collect();
+    let mut hops_us = BTreeMap::new();
+    let innermost = if plan.controller.uses_current_loop() {
+        "current-loop"
+    } else {
+        "torque-loop"
+    };
+    for (name, st) in stats {
+        if name == "plant" {
+            hops_us.insert(
+                format!("{innermost}->plant"),
+                Hist::from(st.hists[hist::HOP_UPSTREAM]),
+            );
+            continue;
+        }
+        hops_us.insert(format!("plant->{name}"), st.hists[hist::HOP_SENSORS].into());
+        let upstream = match name.as_str() {
+            "torque-loop" => Some("position-loop"),
+            "current-loop" => Some("torque-loop"),
+            _ => None,
+        };
+        if let Some(u) = upstream {
+            hops_us.insert(format!("{u}->{name}"), st.hists[hist::HOP_UPSTREAM].into());
+        }
+    }
+    let cascade_latency_us = stats
+        .get("plant")
+        .map_or_else(Cascade::default, |p| Cascade {
+            position_to_actuation: p.hists[hist::CASCADE_POSITION].into(),
+            inner_to_actuation: p.hists[hist::CASCADE_INNER].into(),
+        });
+    let rt = &plan.config.realtime;
+    let inner = if plan.controller.uses_current_loop() {
+        &rt.torque
+    } else {
+        &rt.current
+    };
+    let mut phase_us = BTreeMap::from([
+        ("plant".to_owned(), rt.plant.phase_us),
+        ("position-loop".to_owned(), rt.position.phase_us),
+        ("torque-loop".to_owned(), inner.phase_us),
+    ]);
+    if plan.controller.uses_current_loop() {
+        phase_us.insert("current-loop".to_owned(), rt.current.phase_us);
+    }
+    Timing {
+        roles,
+        hops_us,
+        cascade_latency_us,
+        watchdog_trips: stats.get("plant").map_or(0, |p| p.watchdog_trips),
+        phase_us,
+        stack_id: plan.stack_id.clone(),
+    }
 }

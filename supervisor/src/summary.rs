@@ -42,6 +42,11 @@ pub fn render(report: &Report) -> String {
             c.wall_s
         );
     }
+    for c in &report.cases {
+        if let Some(t) = &c.timing {
+            render_timing(&mut s, t, c.wall_s);
+        }
+    }
     let _ = writeln!(s, "criteria (MODEL.md section 8):");
     for v in &report.criteria {
         let tag = match v.outcome {
@@ -53,4 +58,51 @@ pub fn render(report: &Report) -> String {
         let _ = writeln!(s, "  {} {tag}  {}", v.id, v.detail);
     }
     s
+}
+
+fn render_timing(s: &mut String, t: &crate::report::Timing, wall_s: f64) {
+    let _ = writeln!(
+        s,
+        "timing (us; p50 / p99 / max), stack {}, {} watchdog trips:",
+        t.stack_id, t.watchdog_trips
+    );
+    let _ = writeln!(
+        s,
+        "  {:<14} {:>7} {:>7} {:>6}  {:>24}  {:>16}  {:>5}",
+        "role", "cycles", "skipped", "missed", "wake lateness", "compute", "CPU"
+    );
+    for (name, r) in &t.roles {
+        let _ = writeln!(
+            s,
+            "  {:<14} {:>7} {:>7} {:>6}  {:>7.1} {:>7.1} {:>8.1}  {:>7.1} {:>8.1}  {:>4.0}%",
+            name,
+            r.cycles,
+            r.skipped_deadlines,
+            r.deadline_misses,
+            r.wake_lateness_us.p50,
+            r.wake_lateness_us.p99,
+            r.wake_lateness_us.max,
+            r.compute_us.p50,
+            r.compute_us.p99,
+            100.0 * r.cpu_s / wall_s.max(1e-9)
+        );
+    }
+    for (name, h) in &t.hops_us {
+        let _ = writeln!(
+            s,
+            "  hop {name:<28} {:>7.1} {:>7.1} {:>8.1}",
+            h.p50, h.p99, h.max
+        );
+    }
+    let c = &t.cascade_latency_us;
+    for (name, h) in [
+        ("position sample -> actuation", c.position_to_actuation),
+        ("inner sample -> actuation", c.inner_to_actuation),
+    ] {
+        let _ = writeln!(
+            s,
+            "  {name:<32} {:>7.1} {:>7.1} {:>8.1}",
+            h.p50, h.p99, h.max
+        );
+    }
 }

@@ -141,6 +141,57 @@ fn realtime_run_completes_and_cleans_up() {
     if tracking["diverged"] == false {
         assert!(t_end >= 1.0, "the plant stopped at {t_end} s");
     }
+    // The timing section is present and self-consistent.
+    let timing = &r["cases"][0]["timing"];
+    let hist_keys = ["p50", "p90", "p99", "p999", "max", "count"];
+    let is_hist = |h: &serde_json::Value| hist_keys.iter().all(|k| h[k].is_number());
+    for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
+        let t = &roles[role];
+        for h in ["wake_lateness_us", "compute_us", "period_us"] {
+            assert!(is_hist(&t[h]), "{role}.{h}: {t}");
+        }
+        assert!(
+            t["deadline_misses"].is_u64() && t["cpu_s"].is_number(),
+            "{role}"
+        );
+        let w = &t["wake_lateness_us"];
+        assert!(w["p50"].as_f64() <= w["p99"].as_f64() && w["p99"].as_f64() <= w["max"].as_f64());
+    }
+    for hop in [
+        "plant->position-loop",
+        "plant->torque-loop",
+        "plant->current-loop",
+        "position-loop->torque-loop",
+        "torque-loop->current-loop",
+        "current-loop->plant",
+    ] {
+        assert!(
+            is_hist(&timing["hops_us"][hop]),
+            "hop {hop}: {}",
+            timing["hops_us"]
+        );
+        assert!(
+            timing["hops_us"][hop]["count"].as_u64() > Some(0),
+            "no samples on {hop}"
+        );
+    }
+    let cascade = &timing["cascade_latency_us"];
+    assert!(is_hist(&cascade["position_to_actuation"]) && is_hist(&cascade["inner_to_actuation"]));
+    // The age of the position sample at actuation includes the compute time of every loop
+    // on its chain.
+    let compute_p50 = |role: &str| roles[role]["compute_us"]["p50"].as_f64().unwrap();
+    let chain =
+        compute_p50("position-loop") + compute_p50("torque-loop") + compute_p50("current-loop");
+    let p50 = cascade["position_to_actuation"]["p50"].as_f64().unwrap();
+    assert!(
+        p50 >= chain,
+        "cascade p50 {p50} us < sum of compute p50s {chain} us"
+    );
+    let inner = cascade["inner_to_actuation"]["p50"].as_f64().unwrap();
+    assert!(
+        inner >= compute_p50("current-loop") && inner <= p50,
+        "inner {inner} us, position {p50} us"
+    );
     assert_clean(&id);
 }
 

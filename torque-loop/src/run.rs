@@ -30,12 +30,18 @@ pub fn run() -> Result<(), RoleError> {
     } else {
         p.config.realtime.current.clone()
     };
-    p.run_cycles("torque-loop", &settings, period_ns, &sensors, |s| {
-        let sp = setpoint.at(s.header.tick)?;
-        match role.step(s, sp.as_ref()) {
-            TorqueOutput::Current(c) => ports::publish(&to_current, c)?,
-            TorqueOutput::Switch(c) => ports::publish(&to_plant, c)?,
-        }
-        Ok(())
-    })
+    p.run_cycles(
+        "torque-loop",
+        &settings,
+        period_ns,
+        &sensors,
+        |s, timers| {
+            let sp = setpoint.at(s.header.tick, timers)?;
+            match role.step(s, sp.as_ref()) {
+                TorqueOutput::Current(c) => ports::publish_stamped(&to_current, c)?,
+                TorqueOutput::Switch(c) => ports::publish_stamped(&to_plant, c)?,
+            }
+            Ok(())
+        },
+    )
 }
