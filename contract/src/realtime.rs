@@ -76,6 +76,12 @@ impl Default for RealtimeParams {
             phase_us,
         };
         Self {
+            // Phase alignment (the way EtherCAT masters shift the sync point): the plant
+            // samples at 0 and every loop wakes 10 us later, when the sample has arrived. The
+            // position and torque loops share CPU 0 and wake together; the position loop's
+            // higher priority makes it run first, so the torque loop, running right after it,
+            // reads the setpoint computed from the same sample (a separate later phase for the
+            // torque loop measured slower: it waits for its own wake-up).
             plant: role(WaitStrategy::Spin, 0, 1, 0.0),
             position: role(WaitStrategy::Sleep, 76, 0, 10.0),
             torque: role(WaitStrategy::Sleep, 75, 0, 10.0),

@@ -142,6 +142,8 @@ struct LivePlant {
     tripped: bool,
     trips: u64,
     in_force: SwitchCommand,
+    last_origin_ns: u64,
+    last_input_ns: u64,
 }
 
 impl LivePlant {
@@ -175,17 +177,16 @@ impl LivePlant {
         }
         let now = monotonic_ns();
         timers.record(hist::HOP_UPSTREAM, now.saturating_sub(c.header.stamp_ns));
-        if c.header.origin.stamp_ns > 0 {
-            timers.record(
-                hist::CASCADE_POSITION,
-                now.saturating_sub(c.header.origin.stamp_ns),
-            );
+        // The first actuation behind each new sample: how long a new measurement takes to
+        // reach the inverter through the cascade.
+        let (origin, input) = (c.header.origin.stamp_ns, c.header.input.stamp_ns);
+        if origin > 0 && origin != self.last_origin_ns {
+            timers.record(hist::CASCADE_POSITION, now.saturating_sub(origin));
+            self.last_origin_ns = origin;
         }
-        if c.header.input.stamp_ns > 0 {
-            timers.record(
-                hist::CASCADE_INNER,
-                now.saturating_sub(c.header.input.stamp_ns),
-            );
+        if input > 0 && input != self.last_input_ns {
+            timers.record(hist::CASCADE_INNER, now.saturating_sub(input));
+            self.last_input_ns = input;
         }
         self.integrate_to(now);
         self.last_seq = c.header.seq;
@@ -227,6 +228,8 @@ fn realtime(
         last_seq: 0,
         tripped: false,
         trips: 0,
+        last_origin_ns: 0,
+        last_input_ns: 0,
         in_force: SwitchCommand {
             header: fjstack_contract::messages::Header::new(
                 RoleId::Plant,

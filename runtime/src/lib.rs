@@ -3,6 +3,7 @@
 //! setup and the iceoryx2 ports.
 
 pub mod clock;
+pub mod floor;
 pub mod periodic;
 pub mod ports;
 pub mod process;

@@ -21,8 +21,24 @@ pub enum Command {
     Sim(SimArgs),
     /// Run the multi-process stack over iceoryx2 (lockstep or real time).
     Run(RunArgs),
+    /// Measure the machine's floor and compare iceoryx2 with a Unix socket and a shared atomic.
+    Bench(BenchArgs),
     /// Validate a configuration file and print the effective configuration.
     CheckConfig(CheckConfigArgs),
+}
+
+/// Options of `bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Preset whose real-time settings the bare wakers use.
+    #[arg(long, value_parser = parse_profile)]
+    pub profile: Option<Profile>,
+    /// TOML file laid over the profile.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "fjstack-out")]
+    pub out: PathBuf,
 }
 
 /// Options of `run`.

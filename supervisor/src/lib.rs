@@ -1,6 +1,7 @@
 //! The fjstack supervisor as a library: the offline simulator, the report, the criteria of
 //! MODEL.md section 8, plots and telemetry. The `supervisor` binary is a thin CLI over it.
 
+pub mod bench;
 pub mod cli;
 pub mod criteria;
 pub mod plots;

@@ -49,6 +49,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             println!("report: {}", plan.out.join("report.json").display());
             Ok(ExitCode::from(code))
         }
+        Command::Bench(args) => {
+            let config =
+                fjstack_supervisor::cli::load_config(args.config.as_deref(), args.profile)?;
+            let report = fjstack_supervisor::bench::execute(&config, &args.out)?;
+            print!("{report}");
+            println!("report: {}", args.out.join("report.json").display());
+            Ok(ExitCode::SUCCESS)
+        }
         Command::CheckConfig(args) => {
             let config = fjstack_supervisor::cli::load_config(Some(&args.file), args.profile)?;
             print!("{}", config.to_toml());

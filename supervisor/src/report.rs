@@ -103,17 +103,29 @@ pub struct Timing {
     pub watchdog_trips: u64,
     /// Phase offsets of the roles' deadlines (us).
     pub phase_us: std::collections::BTreeMap<String, f64>,
+    /// The machine's floor measured just before the stack started.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor: Option<Floor>,
     /// The stack id the run used.
     pub stack_id: String,
 }
 
-/// Cascade latency at actuation.
+/// The machine's floor (DESIGN.md section 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Floor {
+    /// Wake lateness of a bare periodic waker with each role's period and settings (us).
+    pub waker_lateness_us: std::collections::BTreeMap<String, Hist>,
+    /// One-way cross-core shared-memory handoff (ns).
+    pub handoff_ns: Hist,
+}
+
+/// Cascade latency: from a sensor sample to the first actuation that used it.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Cascade {
-    /// Actuation - stamp of the sensor sample the position loop used for the torque setpoint
-    /// behind the applied command.
+    /// First actuation behind a position-loop sample - that sample's stamp (once per sample
+    /// the position loop used).
     pub position_to_actuation: Hist,
-    /// Actuation - stamp of the sample the innermost loop used.
+    /// First actuation behind an innermost-loop sample - that sample's stamp.
     pub inner_to_actuation: Hist,
 }
 

@@ -109,6 +109,15 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
     let _dma = (plan.clock == ClockKind::Realtime && plan.config.realtime.cpu_dma_latency)
         .then(fjstack_runtime::rt::hold_cpu_dma_latency)
         .and_then(Result::ok);
+    // The floor, in the same run: bare wakers with the roles' settings, then the handoff.
+    let floor = (plan.clock == ClockKind::Realtime).then(|| crate::report::Floor {
+        waker_lateness_us: crate::bench::waker_floor(
+            &plan.config,
+            plan.controller.uses_current_loop(),
+            Duration::from_millis(500),
+        ),
+        handoff_ns: crate::bench::ns(fjstack_runtime::floor::atomic_handoff((0, 1), 10_000)),
+    });
     let started = Instant::now();
     let result = StackRun {
         id: &plan.stack_id,
@@ -170,7 +179,8 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             &rows,
         )?;
         let s = Schedule::new(&plan.config.rates, plan.controller);
-        let timing = timing(plan, &result.stats);
+        let mut timing = timing(plan, &result.stats);
+        timing.floor = floor.clone();
         cases.push(CaseReport {
             controller: plan.controller.name().into(),
             stiffness: k,
@@ -266,6 +276,7 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
         cascade_latency_us,
         watchdog_trips: stats.get("plant").map_or(0, |p| p.watchdog_trips),
         phase_us,
+        floor: None,
         stack_id: plan.stack_id.clone(),
     }
 }

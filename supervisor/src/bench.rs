@@ -1,0 +1,277 @@
+//! `supervisor bench`: one-way hop latency between two cores by iceoryx2 (busy-poll and event
+//! wake-up), a Unix datagram socket (busy-poll) and the shared-atomic floor, all in one run;
+//! plus the bare periodic waker of each role. Each figure is half a round trip.
+
+use crate::report::Hist;
+use fjstack_contract::messages::HistSummary;
+use fjstack_contract::Config;
+use fjstack_runtime::floor;
+use fjstack_runtime::monotonic_ns;
+use fjstack_runtime::ports::{self, Stack};
+use fjstack_runtime::stats::LatencyHist;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::os::unix::net::UnixDatagram;
+use std::time::Duration;
+
+/// Round trips per busy-poll measurement.
+const TRIPS: u64 = 20_000;
+/// Round trips per wake-up measurement (each costs ~100 us here).
+const EVENT_TRIPS: u64 = 2_000;
+
+/// Results of `bench`, as in report.json's `bench` object (ns).
+#[derive(Debug, Clone, Serialize)]
+pub struct Bench {
+    /// iceoryx2 publish -> busy-polled receive.
+    pub iceoryx2_poll_hop_ns: Hist,
+    /// iceoryx2 notify -> blocking listener wake-up.
+    pub iceoryx2_event_hop_ns: Hist,
+    /// Unix datagram send -> non-blocking spinning receive.
+    pub uds_poll_hop_ns: Hist,
+    /// Shared atomic store -> spinning load.
+    pub atomic_hop_ns: Hist,
+}
+
+/// A summary kept in ns.
+pub fn ns(h: HistSummary) -> Hist {
+    let f = |v: u64| v as f64;
+    Hist {
+        p50: f(h.p50),
+        p90: f(h.p90),
+        p99: f(h.p99),
+        p999: f(h.p999),
+        max: f(h.max),
+        count: h.count,
+    }
+}
+
+fn pinned(cpu: usize) {
+    core_affinity::set_for_current(core_affinity::CoreId { id: cpu });
+}
+
+fn iceoryx2_poll(id: &str) -> anyhow::Result<HistSummary> {
+    let pong_id = id.to_owned();
+    let ready = std::sync::Barrier::new(2);
+    std::thread::scope(|s| {
+        let pong = s.spawn(|| -> anyhow::Result<()> {
+            pinned(1);
+            let stack = Stack::join(&pong_id, "bench-pong")?;
+            let rx = stack.subscriber::<u64>("bench/ping")?;
+            let tx = stack.publisher::<u64>("bench/pong")?;
+            ready.wait();
+            for i in 0..TRIPS + 10 {
+                loop {
+                    if let Some(v) = ports::latest(&rx)? {
+                        if v == i {
+                            break;
+                        }
+                    }
+                    std::hint::spin_loop();
+                }
+                ports::publish(&tx, i)?;
+            }
+            Ok(())
+        });
+        pinned(0);
+        let stack = Stack::join(id, "bench-ping")?;
+        let tx = stack.publisher::<u64>("bench/ping")?;
+        let rx = stack.subscriber::<u64>("bench/pong")?;
+        ready.wait();
+        let mut h = LatencyHist::new();
+        for i in 0..TRIPS + 10 {
+            let t0 = monotonic_ns();
+            ports::publish(&tx, i)?;
+            loop {
+                if let Some(v) = ports::latest(&rx)? {
+                    if v == i {
+                        break;
+                    }
+                }
+                std::hint::spin_loop();
+            }
+            if i >= 10 {
+                h.record((monotonic_ns() - t0) / 2);
+            }
+        }
+        pong.join().expect("pong thread")?;
+        Ok(h.summary())
+    })
+}
+
+fn iceoryx2_event(id: &str) -> anyhow::Result<HistSummary> {
+    let ready = std::sync::Barrier::new(2);
+    std::thread::scope(|s| {
+        let pong = s.spawn(|| -> anyhow::Result<()> {
+            pinned(1);
+            let stack = Stack::join(id, "bench-epong")?;
+            let l = stack.listener("bench/eping")?;
+            let n = stack.notifier("bench/epong")?;
+            ready.wait();
+            for _ in 0..EVENT_TRIPS + 10 {
+                while ports::wait_events(&l, Duration::from_secs(1))? == 0 {}
+                ports::notify(&n, 1)?;
+            }
+            Ok(())
+        });
+        pinned(0);
+        let stack = Stack::join(id, "bench-eping")?;
+        let n = stack.notifier("bench/eping")?;
+        let l = stack.listener("bench/epong")?;
+        ready.wait();
+        let mut h = LatencyHist::new();
+        for i in 0..EVENT_TRIPS + 10 {
+            let t0 = monotonic_ns();
+            ports::notify(&n, 1)?;
+            while ports::wait_events(&l, Duration::from_secs(1))? == 0 {}
+            if i >= 10 {
+                h.record((monotonic_ns() - t0) / 2);
+            }
+        }
+        pong.join().expect("pong thread")?;
+        Ok(h.summary())
+    })
+}
+
+fn uds_poll() -> anyhow::Result<HistSummary> {
+    let (a, b) = UnixDatagram::pair()?;
+    a.set_nonblocking(true)?;
+    b.set_nonblocking(true)?;
+    std::thread::scope(|s| {
+        let pong = s.spawn(|| -> std::io::Result<()> {
+            pinned(1);
+            let mut buf = [0u8; 8];
+            for _ in 0..TRIPS + 10 {
+                while b.recv(&mut buf).is_err() {
+                    std::hint::spin_loop();
+                }
+                while b.send(&buf).is_err() {}
+            }
+            Ok(())
+        });
+        pinned(0);
+        let mut h = LatencyHist::new();
+        let mut buf = [0u8; 8];
+        for i in 0..TRIPS + 10 {
+            let t0 = monotonic_ns();
+            while a.send(&i.to_ne_bytes()).is_err() {}
+            while a.recv(&mut buf).is_err() {
+                std::hint::spin_loop();
+            }
+            if i >= 10 {
+                h.record((monotonic_ns() - t0) / 2);
+            }
+        }
+        pong.join().expect("pong thread")?;
+        Ok(h.summary())
+    })
+}
+
+/// Runs every measurement; the stack id isolates the iceoryx2 services.
+pub fn run(id: &str) -> anyhow::Result<Bench> {
+    let poll = iceoryx2_poll(id);
+    let event = iceoryx2_event(id);
+    ports::remove_stack_files(id);
+    Ok(Bench {
+        iceoryx2_poll_hop_ns: ns(poll?),
+        iceoryx2_event_hop_ns: ns(event?),
+        uds_poll_hop_ns: ns(uds_poll()?),
+        atomic_hop_ns: ns(floor::atomic_handoff((0, 1), TRIPS)),
+    })
+}
+
+/// The floor of a configuration's roles: bare wakers with each role's real-time settings.
+pub fn waker_floor(
+    config: &Config,
+    uses_current_loop: bool,
+    duration: Duration,
+) -> BTreeMap<String, Hist> {
+    let rt = &config.realtime;
+    let period = |hz: u32| 1_000_000_000 / u64::from(hz);
+    let mut specs = vec![
+        ("plant".to_owned(), rt.plant.clone(), period(rt.sensor_rate)),
+        (
+            "position-loop".to_owned(),
+            rt.position.clone(),
+            period(config.rates.position),
+        ),
+    ];
+    if uses_current_loop {
+        specs.push((
+            "torque-loop".to_owned(),
+            rt.torque.clone(),
+            period(config.rates.torque),
+        ));
+        specs.push((
+            "current-loop".to_owned(),
+            rt.current.clone(),
+            period(config.rates.switching),
+        ));
+    } else {
+        specs.push((
+            "torque-loop".to_owned(),
+            rt.current.clone(),
+            period(config.rates.switching),
+        ));
+    }
+    floor::wakers(&specs, duration)
+        .into_iter()
+        .map(|(n, h)| (n, h.into()))
+        .collect()
+}
+
+/// Runs `bench` and writes `report.json` into `out`; returns the human summary.
+pub fn execute(config: &Config, out: &std::path::Path) -> anyhow::Result<String> {
+    use anyhow::Context;
+    use std::fmt::Write;
+    let id = format!("bench{}", std::process::id());
+    let bench = run(&id)?;
+    let wakers = waker_floor(config, true, Duration::from_secs(1));
+    let handoff = bench.atomic_hop_ns;
+    let report = serde_json::json!({
+        "schema": crate::report::SCHEMA,
+        "profile": config.profile.name(),
+        "clock": "bench",
+        "bench": bench,
+        "floor": { "waker_lateness_us": wakers, "handoff_ns": handoff },
+    });
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = out.join("report.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&report)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "one-way hop between CPU 0 and CPU 1 (ns)   p50      p99    p99.9       max"
+    );
+    for (name, h) in [
+        ("iceoryx2 busy-poll", &bench.iceoryx2_poll_hop_ns),
+        ("iceoryx2 event wake-up", &bench.iceoryx2_event_hop_ns),
+        ("Unix datagram busy-poll", &bench.uds_poll_hop_ns),
+        ("shared atomic (floor)", &bench.atomic_hop_ns),
+    ] {
+        let _ = writeln!(
+            s,
+            "  {name:<38} {:>7.0} {:>8.0} {:>8.0} {:>9.0}",
+            h.p50, h.p99, h.p999, h.max
+        );
+    }
+    let p = bench.iceoryx2_poll_hop_ns.p50;
+    let _ = writeln!(
+        s,
+        "  ratios at p50: iceoryx2 / atomic {:.1}x, Unix socket / iceoryx2 {:.1}x",
+        p / bench.atomic_hop_ns.p50.max(1.0),
+        bench.uds_poll_hop_ns.p50 / p.max(1.0)
+    );
+    let _ = writeln!(
+        s,
+        "bare waker lateness with each role's settings (us)   p50      p99      max"
+    );
+    for (name, h) in &wakers {
+        let _ = writeln!(
+            s,
+            "  {name:<48} {:>7.1} {:>8.1} {:>8.1}",
+            h.p50, h.p99, h.max
+        );
+    }
+    Ok(s)
+}
