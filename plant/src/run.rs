@@ -285,6 +285,7 @@ fn realtime(
             p.send_stats(false)?;
         }
     }
+    p.write_hlog("plant", (live.last_ns - go.epoch_ns) as f64 * 1e-9)?;
     // Deadlines that passed while the last cycle ran late count as skipped, so that cycles
     // plus skipped deadlines are exactly the sensor periods up to the last sample.
     p.stats.skipped = timer

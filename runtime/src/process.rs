@@ -49,7 +49,7 @@ pub struct RoleArgs {
     /// Clock.
     #[arg(long, value_enum)]
     pub clock: ClockKind,
-    /// Output directory (plant: telemetry and tracking figures).
+    /// Output directory: the plant's telemetry and tracking figures, every role's .hlog.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -265,7 +265,21 @@ impl RoleProcess {
                 }
             }
         }
+        if self.args.clock == ClockKind::Realtime {
+            self.write_hlog(name, self.stats.cycles as f64 * period_ns as f64 * 1e-9)?;
+        }
         self.send_stats(true)
+    }
+
+    /// Writes this role's histograms as `<out>/<name>.hlog` (if the role has an output
+    /// directory).
+    pub fn write_hlog(&self, name: &str, run_s: f64) -> Result<(), RoleError> {
+        if let Some(dir) = &self.args.out {
+            let path = dir.join(format!("{name}.hlog"));
+            crate::stats::write_hlog(&path, name, &self.timers, run_s)
+                .map_err(|e| RoleError::Io(path.display().to_string(), e))?;
+        }
+        Ok(())
     }
 }
 

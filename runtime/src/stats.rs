@@ -127,3 +127,101 @@ mod tests {
         assert!((s[hist::PERIOD].max as i64 - 1_000_000).abs() <= 1000);
     }
 }
+
+/// Tags of the [`hist`] slots in interval logs and plots.
+pub const TAGS: [&str; hist::COUNT] = [
+    "wake_lateness",
+    "compute",
+    "period",
+    "hop_sensors",
+    "hop_upstream",
+    "cascade_position",
+    "cascade_inner",
+];
+
+/// Writes the non-empty histograms of `timers` as an HdrHistogram interval log (V2,
+/// compressed; values in ns; one interval covering the run, tagged by slot), readable by
+/// HdrHistogram's HistogramLogProcessor and the plotting tools. Called once, after the run.
+pub fn write_hlog(
+    path: &std::path::Path,
+    role: &str,
+    timers: &Timers,
+    run_s: f64,
+) -> std::io::Result<()> {
+    use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
+    use hdrhistogram::serialization::V2DeflateSerializer;
+    let mut out = Vec::new();
+    let mut ser = V2DeflateSerializer::new();
+    let mut builder = IntervalLogWriterBuilder::new();
+    builder.add_comment(&format!(
+        "fjstack {role}: latency in ns, one interval for the whole run"
+    ));
+    let mut w = builder
+        .begin_log_with(&mut out, &mut ser)
+        .map_err(std::io::Error::other)?;
+    for (slot, tag) in TAGS.iter().enumerate() {
+        let h = timers.h[slot].histogram();
+        if !h.is_empty() {
+            let len = std::time::Duration::from_secs_f64(run_s.max(0.0));
+            w.write_histogram(h, std::time::Duration::ZERO, len, Tag::new(tag))
+                .map_err(|e| std::io::Error::other(format!("{e:?}")))?;
+        }
+    }
+    drop(w);
+    std::fs::write(path, out)
+}
+
+/// Reads an interval log written by [`write_hlog`]: the histograms by tag.
+pub fn read_hlog(bytes: &[u8]) -> Result<Vec<(String, Histogram<u64>)>, String> {
+    use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+    use hdrhistogram::serialization::Deserializer;
+    let mut de = Deserializer::new();
+    let mut out = Vec::new();
+    for entry in IntervalLogIterator::new(bytes) {
+        if let LogEntry::Interval(ilh) = entry.map_err(|e| format!("{e:?}"))? {
+            let raw = base64_decode(ilh.encoded_histogram())?;
+            let h: Histogram<u64> = de
+                .deserialize(&mut raw.as_slice())
+                .map_err(|e| format!("{e:?}"))?;
+            out.push((
+                ilh.tag().map_or(String::new(), |t| t.as_str().to_owned()),
+                h,
+            ));
+        }
+    }
+    Ok(out)
+}
+
+fn base64_decode(s: &str) -> Result<Vec<u8>, String> {
+    use base64::Engine;
+    base64::engine::general_purpose::STANDARD
+        .decode(s)
+        .map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod hlog_tests {
+    use super::*;
+
+    #[test]
+    fn interval_log_round_trips() {
+        let mut t = Timers::new();
+        for v in 1..=500u64 {
+            t.record(hist::COMPUTE, v * 1000);
+        }
+        t.record(hist::CASCADE_POSITION, 42_000);
+        let path = std::env::temp_dir().join(format!("fjstack-hlog-{}.hlog", std::process::id()));
+        write_hlog(&path, "test", &t, 1.5).unwrap();
+        let text = std::fs::read(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let hs = read_hlog(&text).unwrap();
+        assert_eq!(hs.len(), 2);
+        assert_eq!(hs[0].0, "compute");
+        assert_eq!(hs[0].1.len(), 500);
+        assert_eq!(
+            hs[0].1.value_at_quantile(0.5),
+            t.h[hist::COMPUTE].histogram().value_at_quantile(0.5)
+        );
+        assert_eq!(hs[1].0, "cascade_position");
+    }
+}

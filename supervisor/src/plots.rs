@@ -122,3 +122,89 @@ pub fn torque(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), Plo
     .map_err(err(path))?;
     root.present().map_err(|e| err(path)(e.to_string()))
 }
+
+/// One latency distribution to plot: a name and (percentile, value in us) points.
+pub type Distribution = (String, Vec<(f64, f64)>);
+
+/// The percentile points of an HdrHistogram of ns values, for [`latency`].
+pub fn distribution(name: &str, h: &hdrhistogram::Histogram<u64>) -> Distribution {
+    let pts = h
+        .iter_quantiles(4)
+        .map(|v| {
+            (
+                v.quantile_iterated_to(),
+                v.value_iterated_to() as f64 * 1e-3,
+            )
+        })
+        .filter(|(q, _)| *q < 1.0)
+        .collect();
+    (name.to_owned(), pts)
+}
+
+/// HdrHistogram-style percentile plot: latency (log scale) against the percentile on a log
+/// axis of 1 / (1 - p), one panel per group.
+pub fn latency(
+    path: &Path,
+    title: &str,
+    panels: &[(String, Vec<Distribution>)],
+) -> Result<(), PlotError> {
+    let e = |m: String| PlotError {
+        path: path.display().to_string(),
+        message: m,
+    };
+    let root = SVGBackend::new(path, (1200, 400 * panels.len().max(1) as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    let root = root
+        .titled(title, ("sans-serif", 20))
+        .map_err(|x| e(x.to_string()))?;
+    let areas = root.split_evenly((panels.len().max(1), 1));
+    let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    for ((name, dists), area) in panels.iter().zip(areas.iter()) {
+        let to_x = |q: f64| -(1.0 - q).max(1e-6).log10();
+        let ymax = dists
+            .iter()
+            .flat_map(|d| d.1.iter().map(|p| p.1))
+            .fold(1.0, f64::max)
+            * 2.0;
+        let mut chart = ChartBuilder::on(area)
+            .caption(name, ("sans-serif", 16))
+            .margin(8)
+            .x_label_area_size(32)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..6.0, (0.01..ymax).log_scale())
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("percentile")
+            .y_desc("latency [us]")
+            .x_labels(7)
+            .x_label_formatter(&|x| {
+                let p = 100.0 * (1.0 - 10f64.powf(-x));
+                format!("{p:.4}")
+                    .trim_end_matches('0')
+                    .trim_end_matches('.')
+                    .to_owned()
+                    + "%"
+            })
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        for (i, (label, pts)) in dists.iter().enumerate() {
+            let c = colors[i % colors.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|(q, v)| (to_x(*q), v.max(0.01))),
+                    c,
+                ))
+                .map_err(|x| e(x.to_string()))?
+                .label(label.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.85))
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+    }
+    root.present().map_err(|x| e(x.to_string()))
+}

@@ -179,6 +179,10 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             &rows,
         )?;
         let s = Schedule::new(&plan.config.rates, plan.controller);
+        let latency_plot = format!("{dir}/latency.svg");
+        if plan.clock == ClockKind::Realtime {
+            latency_plots(&case_out, &plan.out.join(&latency_plot), &title)?;
+        }
         let mut timing = timing(plan, &result.stats);
         timing.floor = floor.clone();
         cases.push(CaseReport {
@@ -191,7 +195,11 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             },
             tracking,
             telemetry: tele,
-            plots: vec![track, torque],
+            plots: if plan.clock == ClockKind::Realtime {
+                vec![track, torque, latency_plot]
+            } else {
+                vec![track, torque]
+            },
             wall_s: wall,
             timing: Some(timing),
         });
@@ -279,4 +287,43 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
         floor: None,
         stack_id: plan.stack_id.clone(),
     }
+}
+
+/// Percentile plots of wake lateness and compute time per role and of the cascade latency,
+/// from the roles' interval logs.
+fn latency_plots(
+    case_out: &std::path::Path,
+    path: &std::path::Path,
+    title: &str,
+) -> anyhow::Result<()> {
+    let (mut wake, mut compute, mut cascade) = (Vec::new(), Vec::new(), Vec::new());
+    for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
+        let Ok(bytes) = std::fs::read(case_out.join(format!("{role}.hlog"))) else {
+            continue;
+        };
+        let hs = fjstack_runtime::stats::read_hlog(&bytes).map_err(anyhow::Error::msg)?;
+        for (tag, h) in &hs {
+            match tag.as_str() {
+                "wake_lateness" => wake.push(plots::distribution(role, h)),
+                "compute" => compute.push(plots::distribution(role, h)),
+                "cascade_position" => {
+                    cascade.push(plots::distribution("position sample -> actuation", h))
+                }
+                "cascade_inner" => {
+                    cascade.push(plots::distribution("inner sample -> actuation", h))
+                }
+                _ => {}
+            }
+        }
+    }
+    plots::latency(
+        path,
+        &format!("{title}: latency distributions"),
+        &[
+            ("wake lateness".to_owned(), wake),
+            ("compute time".to_owned(), compute),
+            ("cascade latency".to_owned(), cascade),
+        ],
+    )?;
+    Ok(())
 }

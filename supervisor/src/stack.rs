@@ -95,7 +95,7 @@ pub struct StackRun<'a> {
     pub roles: Vec<RoleSpec>,
     /// Arguments every role gets (config, controller, clock, stack id).
     pub common_args: Vec<String>,
-    /// The plant's output directory.
+    /// The case's output directory (the plant's telemetry, every role's .hlog).
     pub plant_out: &'a Path,
     /// Trajectory duration (s).
     pub duration_s: f64,
@@ -165,10 +165,10 @@ impl StackRun<'_> {
         for spec in &self.roles {
             let exe = dir.join(spec.name);
             let mut cmd = Command::new(&exe);
-            cmd.args(&self.common_args).stdin(Stdio::null());
-            if spec.role == RoleId::Plant {
-                cmd.arg("--out").arg(self.plant_out);
-            }
+            cmd.args(&self.common_args)
+                .arg("--out")
+                .arg(self.plant_out)
+                .stdin(Stdio::null());
             // Own process group: a Ctrl-C in the terminal reaches the supervisor only, which
             // then stops the roles in order and still collects what they have.
             cmd.process_group(0);

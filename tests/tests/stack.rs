@@ -175,6 +175,18 @@ fn realtime_run_completes_and_cleans_up() {
             "no samples on {hop}"
         );
     }
+    // Interval logs for the HdrHistogram tools, and the percentile plot.
+    for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
+        let hlog = dir.path().join(format!("out/sme-k10000/{role}.hlog"));
+        let text =
+            std::fs::read_to_string(&hlog).unwrap_or_else(|e| panic!("{}: {e}", hlog.display()));
+        assert!(text.contains("Tag=wake_lateness"), "{role}.hlog: {text}");
+    }
+    let plots = r["cases"][0]["plots"].as_array().unwrap();
+    assert!(
+        plots.iter().any(|p| p == "sme-k10000/latency.svg"),
+        "{plots:?}"
+    );
     let cascade = &timing["cascade_latency_us"];
     assert!(is_hist(&cascade["position_to_actuation"]) && is_hist(&cascade["inner_to_actuation"]));
     // The age of the position sample at actuation includes the compute time of every loop
