@@ -64,6 +64,8 @@ pub struct RealtimeParams {
     pub required: bool,
     /// Hold /dev/cpu_dma_latency at 0 while the stack runs.
     pub cpu_dma_latency: bool,
+    /// Record latency histograms in every role (off: to measure what measuring costs).
+    pub stats: bool,
 }
 
 impl Default for RealtimeParams {
@@ -94,6 +96,7 @@ impl Default for RealtimeParams {
             mlockall: true,
             required: false,
             cpu_dma_latency: true,
+            stats: true,
         }
     }
 }

@@ -122,6 +122,10 @@ impl RoleProcess {
             _pad: 0,
             hists: Default::default(),
         };
+        let timers = Timers {
+            enabled: config.realtime.stats,
+            ..Timers::new()
+        };
         Ok(Self {
             args,
             config,
@@ -130,7 +134,7 @@ impl RoleProcess {
             control,
             stats_pub,
             stats,
-            timers: Timers::new(),
+            timers,
         })
     }
 

@@ -53,12 +53,24 @@ impl LatencyHist {
 }
 
 /// The histograms every role keeps, by the slots of [`hist`].
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Timers {
     /// Slots as in [`hist`].
     pub h: [LatencyHist; hist::COUNT],
     /// Previous wake (ns), for the period.
     pub last_wake_ns: Option<u64>,
+    /// Off: nothing is recorded (to measure what the measuring costs).
+    pub enabled: bool,
+}
+
+impl Default for Timers {
+    fn default() -> Self {
+        Self {
+            h: Default::default(),
+            last_wake_ns: None,
+            enabled: true,
+        }
+    }
 }
 
 impl Timers {
@@ -70,12 +82,17 @@ impl Timers {
     /// Records slot `slot`.
     #[inline]
     pub fn record(&mut self, slot: usize, ns: u64) {
-        self.h[slot].record(ns);
+        if self.enabled {
+            self.h[slot].record(ns);
+        }
     }
 
     /// Records a wake: its lateness and the period since the previous one.
     #[inline]
     pub fn wake(&mut self, deadline_ns: u64, woke_ns: u64) {
+        if !self.enabled {
+            return;
+        }
         self.h[hist::WAKE_LATENESS].record(woke_ns.saturating_sub(deadline_ns));
         if let Some(last) = self.last_wake_ns {
             self.h[hist::PERIOD].record(woke_ns.saturating_sub(last));
