@@ -19,7 +19,10 @@ pub fn apply(s: &RoleRealtime, mlockall: bool) -> Vec<String> {
     }
     if s.cpu >= 0 {
         let id = s.cpu as usize;
-        let known = core_affinity::get_core_ids().is_some_and(|ids| ids.iter().any(|c| c.id == id));
+        // Not get_core_ids(): it lists only the cores of the thread's current mask.
+        // SAFETY: sysconf takes a constant.
+        let configured = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) };
+        let known = configured > 0 && (id as libc::c_long) < configured;
         if !known || !core_affinity::set_for_current(core_affinity::CoreId { id }) {
             refused.push(format!("CPU affinity {id}: no such core or not allowed"));
         }
