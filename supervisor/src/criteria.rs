@@ -118,15 +118,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         )
     })
     .collect();
-    let a1 = (!a1.is_empty()).then(|| {
-        (
-            a1.iter().all(|x| x.0),
-            a1.iter()
-                .map(|x| x.1.clone())
-                .collect::<Vec<_>>()
-                .join("; "),
-        )
-    });
+    let a1 = combine(a1);
     j.push("A1", "no divergence; no tau_d saturation after 0.5 s; max|q_e| on W1 < 5e-3 rad (ERF, SME; SPA at 1e4: no divergence or saturation)", a1, true);
 
     // A2: RMS q_e on W1 <= 2e-3 for ERF and SME at 1e4.
@@ -141,15 +133,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
             )
         })
         .collect();
-    let a2 = (!a2.is_empty()).then(|| {
-        (
-            a2.iter().all(|x| x.0),
-            a2.iter()
-                .map(|x| x.1.clone())
-                .collect::<Vec<_>>()
-                .join("; "),
-        )
-    });
+    let a2 = combine(a2);
     j.push(
         "A2",
         "k = 1e4: RMS q_e on W1 <= 2e-3 rad per joint (ERF, SME)",
@@ -211,15 +195,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
             )
         })
         .collect();
-    let a5 = (!a5.is_empty()).then(|| {
-        (
-            a5.iter().all(|x| x.0),
-            a5.iter()
-                .map(|x| x.1.clone())
-                .collect::<Vec<_>>()
-                .join("; "),
-        )
-    });
+    let a5 = combine(a5);
     j.push(
         "A5",
         "C3: RMS(k = 1e3) / RMS(k = 1e4) on W1 <= 2 per joint (ERF, SME)",
@@ -274,15 +250,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         )
     })
     .collect();
-    let a8 = (!a8.is_empty()).then(|| {
-        (
-            a8.iter().all(|x| x.0),
-            a8.iter()
-                .map(|x| x.1.clone())
-                .collect::<Vec<_>>()
-                .join("; "),
-        )
-    });
+    let a8 = combine(a8);
     j.push(
         "A8",
         "start-up max|q_e1| on [0, 0.5] s in [3e-3, 1.5e-2] rad (ERF, SME, both k)",
@@ -290,6 +258,21 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         true,
     );
     j.out
+}
+
+/// Joins per-case checks: all must hold; `None` if no case applied.
+fn combine(parts: Vec<(bool, String)>) -> Option<(bool, String)> {
+    (!parts.is_empty()).then(|| {
+        let ok = parts.iter().all(|p| p.0);
+        (
+            ok,
+            parts
+                .into_iter()
+                .map(|p| p.1)
+                .collect::<Vec<_>>()
+                .join("; "),
+        )
+    })
 }
 
 /// True if no required criterion failed.

@@ -4,7 +4,7 @@
 
 use fjstack_tests::{processes_mentioning, read_json, stack_files, stack_id, supervisor, Scratch};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The stacks of these tests would compete for the two CPUs; run them one at a time.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -234,7 +234,7 @@ fn dead_role_puts_the_stack_in_safe_state() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let start = Instant::now();
+    let mut tries = 0;
     let victim = loop {
         let found: Vec<_> = processes_mentioning(&id)
             .into_iter()
@@ -243,10 +243,8 @@ fn dead_role_puts_the_stack_in_safe_state() {
         if let Some((pid, _)) = found.first() {
             break *pid;
         }
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "current-loop never started"
-        );
+        tries += 1;
+        assert!(tries < 1000, "current-loop never started");
         std::thread::sleep(Duration::from_millis(20));
     };
     std::thread::sleep(Duration::from_millis(500));
