@@ -58,7 +58,7 @@ impl Judge {
         let (outcome, detail) = match result {
             None => (
                 Outcome::NotApplicable,
-                "its cases were not run over the whole 4-s trajectory".to_owned(),
+                "needs cases not run (over the whole 4-s trajectory)".to_owned(),
             ),
             Some((ok, d)) if !required => (
                 Outcome::NotRequired,

@@ -68,13 +68,27 @@ fn render_timing(s: &mut String, t: &crate::report::Timing, wall_s: f64) {
     );
     let _ = writeln!(
         s,
-        "  {:<14} {:>7} {:>7} {:>6}  {:>24}  {:>16}  {:>5}",
-        "role", "cycles", "skipped", "missed", "wake lateness", "compute", "CPU"
+        "  {:<14} {:>7} {:>7} {:>6}  {:>24}  {:>16}  {:>5}  {:>14}",
+        "role", "cycles", "skipped", "missed", "wake lateness", "compute", "CPU", "p99 / floor p99"
     );
+
     for (name, r) in &t.roles {
+        // The stack's lateness next to the bare waker's with the same settings.
+        let floor = t
+            .floor
+            .as_ref()
+            .and_then(|f| f.waker_lateness_us.get(name))
+            .map_or("-".to_owned(), |f| {
+                format!(
+                    "{:.1} / {:.1} = {:.2}x",
+                    r.wake_lateness_us.p99,
+                    f.p99,
+                    r.wake_lateness_us.p99 / f.p99.max(1e-3)
+                )
+            });
         let _ = writeln!(
             s,
-            "  {:<14} {:>7} {:>7} {:>6}  {:>7.1} {:>7.1} {:>8.1}  {:>7.1} {:>8.1}  {:>4.0}%",
+            "  {:<14} {:>7} {:>7} {:>6}  {:>7.1} {:>7.1} {:>8.1}  {:>7.1} {:>8.1}  {:>4.0}%  {floor}",
             name,
             r.cycles,
             r.skipped_deadlines,
@@ -87,10 +101,14 @@ fn render_timing(s: &mut String, t: &crate::report::Timing, wall_s: f64) {
             100.0 * r.cpu_s / wall_s.max(1e-9)
         );
     }
+    let handoff_us = t.floor.as_ref().map(|f| f.handoff_ns.p50 * 1e-3);
     for (name, h) in &t.hops_us {
+        let ratio = handoff_us.map_or(String::new(), |f| {
+            format!("  p50 = {:.0}x handoff floor", h.p50 / f.max(1e-6))
+        });
         let _ = writeln!(
             s,
-            "  hop {name:<28} {:>7.1} {:>7.1} {:>8.1}",
+            "  hop {name:<28} {:>7.1} {:>7.1} {:>8.1}{ratio}",
             h.p50, h.p99, h.max
         );
     }

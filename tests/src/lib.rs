@@ -99,3 +99,66 @@ pub fn processes_mentioning(needle: &str) -> Vec<(u32, String)> {
 pub fn stack_files(id: &str) -> Vec<PathBuf> {
     fjstack_runtime::ports::stack_files(id)
 }
+
+/// The keys documented in the `n`-th text block of docs/REPORT.md (placeholders in angle
+/// brackets left out).
+pub fn documented_keys(n: usize) -> Vec<String> {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/REPORT.md"))
+        .expect("docs/REPORT.md");
+    let block = doc
+        .split("```text")
+        .nth(n + 1)
+        .and_then(|b| b.split("```").next())
+        .expect("block");
+    let mut keys = Vec::new();
+    for line in block.lines() {
+        let code = line.split("//").next().unwrap_or("");
+        for part in code.split('"').collect::<Vec<_>>().windows(2) {
+            let (key, after) = (part[0], part[1]);
+            let _ = after;
+            if !key.is_empty()
+                && key
+                    .bytes()
+                    .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
+            {
+                let rest = code.split(&format!("\"{key}\"")).nth(1).unwrap_or("");
+                if rest.trim_start().starts_with(':') && !keys.contains(&key.to_owned()) {
+                    keys.push(key.to_owned());
+                }
+            }
+        }
+    }
+    keys
+}
+
+/// Every object key anywhere in `v`.
+pub fn all_keys(v: &serde_json::Value, out: &mut std::collections::BTreeSet<String>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                out.insert(k.clone());
+                all_keys(x, out);
+            }
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| all_keys(x, out)),
+        _ => {}
+    }
+}
+
+/// Asserts that every key documented in the given blocks of docs/REPORT.md appears in `report`.
+pub fn assert_documented_schema(report: &serde_json::Value, blocks: &[usize], except: &[&str]) {
+    let mut have = std::collections::BTreeSet::new();
+    all_keys(report, &mut have);
+    for b in blocks {
+        let keys = documented_keys(*b);
+        assert!(keys.len() > 5, "block {b} documents too few keys: {keys:?}");
+        for k in keys {
+            if !except.contains(&k.as_str()) {
+                assert!(
+                    have.contains(&k),
+                    "documented key '{k}' missing from the report"
+                );
+            }
+        }
+    }
+}

@@ -141,6 +141,8 @@ fn realtime_run_completes_and_cleans_up() {
     if tracking["diverged"] == false {
         assert!(t_end >= 1.0, "the plant stopped at {t_end} s");
     }
+    // Every key docs/REPORT.md documents for a report and its timing object is present.
+    fjstack_tests::assert_documented_schema(&r, &[0, 1], &[]);
     // The timing section is present and self-consistent.
     let timing = &r["cases"][0]["timing"];
     let hist_keys = ["p50", "p90", "p99", "p999", "max", "count"];
