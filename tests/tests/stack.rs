@@ -266,3 +266,56 @@ extern "C" {
     #[link_name = "kill"]
     fn libc_kill(pid: i32, sig: i32) -> i32;
 }
+
+/// Ctrl-C (SIGINT to the supervisor) stops the stack cleanly: exit code 130, a report of what
+/// ran, and nothing left behind.
+#[test]
+fn interrupt_stops_cleanly_and_still_reports() {
+    let _serial = serial();
+    let dir = Scratch::new("sigint");
+    let id = stack_id("sigint");
+    let out = dir.arg("out");
+    let sup = Command::new(fjstack_tests::bin("supervisor"))
+        .args([
+            "run",
+            "--clock",
+            "realtime",
+            "--controller",
+            "erf",
+            "--duration",
+            "20",
+            "--out",
+            &out,
+            "--stack-id",
+            &id,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the plant has written its first statistics, i.e. the run is going.
+    let mut tries = 0;
+    while !processes_mentioning(&id)
+        .iter()
+        .any(|(_, c)| c.contains("plant "))
+    {
+        tries += 1;
+        assert!(tries < 1000, "plant never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: sending a signal to our own child.
+    unsafe { libc_kill(sup.id() as i32, 2) };
+    let output = sup.wait_with_output().unwrap();
+    assert_eq!(
+        output.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let r = read_json(&dir.path().join("out/report.json"));
+    let t_end = r["cases"][0]["tracking"]["t_end_s"].as_f64().unwrap();
+    assert!(t_end > 0.0 && t_end < 20.0, "{t_end}");
+    assert!(r["cases"][0]["timing"]["roles"]["plant"]["cycles"].as_u64() > Some(0));
+    assert_clean(&id);
+}
