@@ -114,6 +114,7 @@ fn lockstep(
         }
         plant.command(&cmd);
         p.stats.cycles += 1;
+        p.stats.rejected_inputs = plant.rejected();
         if !recorder.on_tick(&s, &cmd, circle.angles_at(s.t)) {
             break;
         }
@@ -153,7 +154,13 @@ impl LivePlant {
         if now <= self.last_ns {
             return;
         }
-        if self.watchdog_ns > 0 && !self.tripped && now > self.last_cmd_ns + self.watchdog_ns {
+        // The watchdog arms with the first command: before it the inverters are open anyway.
+        let armed = self.last_seq != 0;
+        if armed
+            && self.watchdog_ns > 0
+            && !self.tripped
+            && now > self.last_cmd_ns + self.watchdog_ns
+        {
             let trip_at = (self.last_cmd_ns + self.watchdog_ns).max(self.last_ns);
             self.plant
                 .advance_by((trip_at - self.last_ns) as f64 * 1e-9, self.h_max);
@@ -272,6 +279,7 @@ fn realtime(
         ports::drain(&ports.setpoints, |sp| recorder.on_setpoint(sp))?;
         p.stats.cycles += 1;
         p.stats.watchdog_trips = live.trips;
+        p.stats.rejected_inputs = live.plant.rejected();
         if !recorder.on_tick(&s, &live.in_force, circle.angles_at(t)) || t >= config.sim.duration {
             break;
         }

@@ -253,16 +253,28 @@ const RESOURCE_DIRS: [&str; 4] = [
     "/tmp/iceoryx2/services",
 ];
 
-/// Lists the stack's iceoryx2 files still present.
+/// Lists the stack's iceoryx2 files still present, and the per-node directories (under
+/// `/tmp/iceoryx2/nodes/<node-id>/`, whose names carry no prefix) that hold such files.
 pub fn stack_files(stack_id: &str) -> Vec<std::path::PathBuf> {
     let prefix = resource_prefix(stack_id);
-    RESOURCE_DIRS
+    let ours = |e: &std::fs::DirEntry| e.file_name().to_string_lossy().starts_with(&prefix);
+    let mut out: Vec<_> = RESOURCE_DIRS
         .iter()
         .filter_map(|d| std::fs::read_dir(d).ok())
         .flat_map(|entries| entries.flatten())
-        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .filter(ours)
         .map(|e| e.path())
-        .collect()
+        .collect();
+    if let Ok(nodes) = std::fs::read_dir("/tmp/iceoryx2/nodes") {
+        for node in nodes.flatten().filter(|e| e.path().is_dir()) {
+            let holds_ours = std::fs::read_dir(node.path())
+                .is_ok_and(|mut es| es.any(|e| e.is_ok_and(|e| ours(&e))));
+            if holds_ours {
+                out.push(node.path());
+            }
+        }
+    }
+    out
 }
 
 /// Removes this stack's iceoryx2 files (shared memory and lock files); returns how many.

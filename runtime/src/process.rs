@@ -163,13 +163,18 @@ impl RoleProcess {
     /// returns `None` if told to stop first.
     pub fn wait_for_run(&mut self) -> Result<Option<Control>, RoleError> {
         self.send_stats(false)?;
-        loop {
+        // A supervisor that never says go (it died before PR_SET_PDEATHSIG took hold) must
+        // not leave this role waiting forever.
+        for _ in 0..60_000 {
             match self.poll_control()? {
                 Some((ControlCommand::Run, c)) => return Ok(Some(c)),
                 Some(_) => return Ok(None),
                 None => std::thread::sleep(Duration::from_millis(1)),
             }
         }
+        Err(RoleError::Protocol(
+            "no run command from the supervisor within 60 s".into(),
+        ))
     }
 
     /// Publishes the statistics (with the CPU time so far).
@@ -177,7 +182,11 @@ impl RoleProcess {
         self.stats.header.seq += 1;
         self.stats.cpu_ns = crate::clock::process_cpu_ns();
         self.stats.last = u32::from(last);
-        self.stats.hists = self.timers.summaries();
+        // Summaries scan the whole histogram (~1 ms): only in the final statistics, which are
+        // sent after the loop; the periodic ones carry the counters.
+        if last {
+            self.stats.hists = self.timers.summaries();
+        }
         ports::publish(&self.stats_pub, self.stats)?;
         Ok(())
     }
@@ -237,18 +246,20 @@ impl RoleProcess {
                 let mut timer =
                     crate::Periodic::new(go.epoch_ns, phase, period_ns, rt_settings.wait, margin);
                 let stats_every = (1_000_000_000 / period_ns).max(1);
-                let mut last_sample = 0;
+                let mut held = None;
                 loop {
                     let wake = timer.wait();
                     self.stats.skipped += wake.skipped;
                     self.timers.wake(wake.deadline_ns, wake.woke_ns);
+                    // Zero-order hold: the newest sample, or the previous one if none arrived
+                    // since the last wake; the law steps every period either way.
                     if let Some(s) = ports::latest(sensors)? {
-                        if s.header.seq != last_sample {
-                            last_sample = s.header.seq;
-                            let taken = crate::clock::monotonic_ns();
-                            self.timers
-                                .record(hist::HOP_SENSORS, taken.saturating_sub(s.header.stamp_ns));
-                        }
+                        let taken = crate::clock::monotonic_ns();
+                        self.timers
+                            .record(hist::HOP_SENSORS, taken.saturating_sub(s.header.stamp_ns));
+                        held = Some(s);
+                    }
+                    if let Some(s) = held {
                         cycle(&s, &mut self.timers)?;
                         self.timers
                             .record(hist::COMPUTE, crate::clock::monotonic_ns() - wake.woke_ns);
@@ -270,7 +281,10 @@ impl RoleProcess {
             }
         }
         if self.args.clock == ClockKind::Realtime {
-            self.write_hlog(name, self.stats.cycles as f64 * period_ns as f64 * 1e-9)?;
+            self.write_hlog(
+                name,
+                (self.stats.cycles + self.stats.skipped) as f64 * period_ns as f64 * 1e-9,
+            )?;
         }
         self.send_stats(true)
     }

@@ -70,7 +70,17 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
     let config_path = case_out.join("config.toml");
     std::fs::write(&config_path, plan.config.to_toml())
         .with_context(|| format!("writing {}", config_path.display()))?;
-    let _ = std::fs::remove_file(case_out.join("tracking.json"));
+    // Outputs of an earlier run in the same directory must not pass for this run's.
+    for f in [
+        "tracking.json",
+        "telemetry.csv",
+        "plant.hlog",
+        "position-loop.hlog",
+        "torque-loop.hlog",
+        "current-loop.hlog",
+    ] {
+        let _ = std::fs::remove_file(case_out.join(f));
+    }
     let mut roles = vec![
         RoleSpec {
             name: "plant",

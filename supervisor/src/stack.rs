@@ -152,6 +152,8 @@ impl StackRun<'_> {
                 result.stats.insert(name.clone(), *v);
             });
         }
+        // Every child is reaped: whatever a killed role left is stale now.
+        let _ = stack.node().try_cleanup_dead_nodes();
         drop(subs);
         drop(control);
         drop(stack);
