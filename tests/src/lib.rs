@@ -113,18 +113,15 @@ pub fn documented_keys(n: usize) -> Vec<String> {
     let mut keys = Vec::new();
     for line in block.lines() {
         let code = line.split("//").next().unwrap_or("");
-        for part in code.split('"').collect::<Vec<_>>().windows(2) {
-            let (key, after) = (part[0], part[1]);
-            let _ = after;
-            if !key.is_empty()
+        // A key is a quoted lowercase word followed by a colon.
+        for (i, key) in code.split('"').enumerate().filter(|(i, _)| i % 2 == 1) {
+            let after = code.split('"').nth(i + 1).unwrap_or("");
+            let word = !key.is_empty()
                 && key
                     .bytes()
-                    .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
-            {
-                let rest = code.split(&format!("\"{key}\"")).nth(1).unwrap_or("");
-                if rest.trim_start().starts_with(':') && !keys.contains(&key.to_owned()) {
-                    keys.push(key.to_owned());
-                }
+                    .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
+            if word && after.trim_start().starts_with(':') && !keys.iter().any(|k| k == key) {
+                keys.push(key.to_owned());
             }
         }
     }
