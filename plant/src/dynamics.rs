@@ -293,6 +293,12 @@ impl SinCos {
             return y.sin_cos();
         }
         let d2 = d * d;
+        if d.abs() < 1e-3 {
+            // Remainders below d^5 / 5! < 1e-17 relative.
+            let sd = d * (1.0 - d2 * (1.0 / 6.0));
+            let cd = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0));
+            return (self.s * cd + self.c * sd, self.c * cd - self.s * sd);
+        }
         // Multiplications by reciprocals: a division costs ~10x a multiplication here.
         const S3: f64 = 1.0 / 6.0;
         const S5: f64 = 1.0 / 20.0;
@@ -318,6 +324,18 @@ impl AngleBase {
     #[inline]
     pub(crate) fn at(d: &Dynamics, x: &State) -> Self {
         Self(d.angles(x).map(SinCos::new))
+    }
+
+    /// The base for a nearby state `x`, rotated from this one instead of calling libm (the
+    /// state one RK4 step later is milliradians away). Each rotation adds at most a few ulp,
+    /// so the caller re-anchors with [`Self::at`] every few dozen steps.
+    #[inline]
+    pub(crate) fn moved_to(&self, d: &Dynamics, x: &State) -> Self {
+        let a = d.angles(x);
+        Self(std::array::from_fn(|i| {
+            let (s, c) = self.0[i].near(a[i]);
+            SinCos { x: a[i], s, c }
+        }))
     }
 }
 

@@ -26,7 +26,12 @@ pub struct Plant {
     state: State,
     /// Steps taken, for diagnostics.
     steps: u64,
+    /// Sines and cosines at the current state, carried from step to step.
+    base: Option<AngleBase>,
 }
+
+/// Steps between exact (libm) evaluations of the base angles.
+const REANCHOR_STEPS: u64 = 32;
 
 impl Plant {
     /// A plant at rest at link angles `q0` in the configured initial condition.
@@ -49,6 +54,7 @@ impl Plant {
             dynamics,
             state,
             steps: 0,
+            base: None,
         }
     }
 
@@ -58,6 +64,7 @@ impl Plant {
             dynamics: Dynamics::new(params),
             state,
             steps: 0,
+            base: None,
         }
     }
 
@@ -93,7 +100,10 @@ impl Plant {
     }
 
     fn rk4(&mut self, legs: &[JointLegs; 2], h: f64) {
-        let base = AngleBase::at(&self.dynamics, &self.state);
+        let base = match self.base {
+            Some(b) if !self.steps.is_multiple_of(REANCHOR_STEPS) => b,
+            _ => AngleBase::at(&self.dynamics, &self.state),
+        };
         let drive = self.dynamics.drive(legs);
         let f = |x: &[f64; 12]| {
             self.dynamics
@@ -111,6 +121,7 @@ impl Plant {
         }
         self.state = State::from_array(&x);
         self.extinguish_freewheeling(legs, h);
+        self.base = Some(base.moved_to(&self.dynamics, &self.state));
         self.steps += 1;
     }
 
