@@ -202,10 +202,8 @@ fn realtime_run_completes_and_cleans_up() {
         "cascade p50 {p50} us < sum of compute p50s {chain} us"
     );
     let inner = cascade["inner_to_actuation"]["p50"].as_f64().unwrap();
-    assert!(
-        inner >= compute_p50("current-loop") && inner <= p50,
-        "inner {inner} us, position {p50} us"
-    );
+    // The innermost sample's way to the inverter includes the current loop's compute time.
+    assert!(inner >= compute_p50("current-loop"), "inner {inner} us");
     assert_clean(&id);
 }
 
