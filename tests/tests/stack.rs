@@ -207,6 +207,45 @@ fn realtime_run_completes_and_cleans_up() {
     assert_clean(&id);
 }
 
+/// Starts a 20-s real-time run of `controller` in the background and waits until the
+/// process of `role` is up; returns the supervisor and that role's pid.
+fn start_long_run(controller: &str, out: &str, id: &str, role: &str) -> (std::process::Child, u32) {
+    let mut sup = Command::new(fjstack_tests::bin("supervisor"))
+        .args([
+            "run",
+            "--clock",
+            "realtime",
+            "--controller",
+            controller,
+            "--duration",
+            "20",
+            "--out",
+            out,
+            "--stack-id",
+            id,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let needle = format!("{role} ");
+    for _ in 0..1000 {
+        if let Some((pid, _)) = processes_mentioning(id)
+            .into_iter()
+            .find(|(_, c)| c.contains(&needle))
+        {
+            // Let the run get going.
+            std::thread::sleep(Duration::from_millis(500));
+            return (sup, pid);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // SAFETY: SIGINT to our own child, which then stops its stack cleanly.
+    unsafe { libc_kill(sup.id() as i32, 2) };
+    let _ = sup.wait();
+    panic!("{role} never started");
+}
+
 /// Killing a role mid-run ends the run with exit code 3, a message naming the role, the
 /// plant in its safe state, and no process or file left.
 #[test]
@@ -214,40 +253,7 @@ fn dead_role_puts_the_stack_in_safe_state() {
     let _serial = serial();
     let dir = Scratch::new("kill");
     let id = stack_id("kill");
-    let out = dir.arg("out");
-    let bin = fjstack_tests::bin("supervisor");
-    let sup = Command::new(bin)
-        .args([
-            "run",
-            "--clock",
-            "realtime",
-            "--controller",
-            "spa",
-            "--duration",
-            "20",
-            "--out",
-            &out,
-            "--stack-id",
-            &id,
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut tries = 0;
-    let victim = loop {
-        let found: Vec<_> = processes_mentioning(&id)
-            .into_iter()
-            .filter(|(_, c)| c.contains("current-loop "))
-            .collect();
-        if let Some((pid, _)) = found.first() {
-            break *pid;
-        }
-        tries += 1;
-        assert!(tries < 1000, "current-loop never started");
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    std::thread::sleep(Duration::from_millis(500));
+    let (sup, victim) = start_long_run("spa", &dir.arg("out"), &id, "current-loop");
     // SAFETY: sending a signal to a pid we found.
     unsafe { libc_kill(victim as i32, 9) };
     let output = sup.wait_with_output().unwrap();
@@ -272,36 +278,8 @@ fn interrupt_stops_cleanly_and_still_reports() {
     let _serial = serial();
     let dir = Scratch::new("sigint");
     let id = stack_id("sigint");
-    let out = dir.arg("out");
-    let sup = Command::new(fjstack_tests::bin("supervisor"))
-        .args([
-            "run",
-            "--clock",
-            "realtime",
-            "--controller",
-            "erf",
-            "--duration",
-            "20",
-            "--out",
-            &out,
-            "--stack-id",
-            &id,
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Wait until the plant has written its first statistics, i.e. the run is going.
-    let mut tries = 0;
-    while !processes_mentioning(&id)
-        .iter()
-        .any(|(_, c)| c.contains("plant "))
-    {
-        tries += 1;
-        assert!(tries < 1000, "plant never started");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(1500));
+    let (sup, _) = start_long_run("erf", &dir.arg("out"), &id, "plant");
+    std::thread::sleep(Duration::from_millis(1000));
     // SAFETY: sending a signal to our own child.
     unsafe { libc_kill(sup.id() as i32, 2) };
     let output = sup.wait_with_output().unwrap();
