@@ -145,6 +145,10 @@ struct LivePlant {
     in_force: SwitchCommand,
     last_origin_ns: u64,
     last_input_ns: u64,
+    /// A command seen while spinning and its arrival (ns), applied at the next tick: the
+    /// emulation acts at the arrival instant, but the integration up to it is not done in the
+    /// spin, where it would make the plant late for its own deadline.
+    pending: Option<(SwitchCommand, u64)>,
 }
 
 impl LivePlant {
@@ -175,11 +179,11 @@ impl LivePlant {
         self.last_ns = now;
     }
 
-    /// Applies a command if it is fresh; the plant first integrates up to now with the old one.
-    /// Records the command's hop and the cascade latency at actuation: the age of the sample
+    /// Notes a fresh command's arrival (applied by [`Self::apply_pending`]). Records the command's hop and the cascade latency at actuation: the age of the sample
     /// behind the torque setpoint, and of the sample the innermost loop used.
-    fn take(&mut self, c: SwitchCommand, timers: &mut Timers) {
-        if c.header.seq == self.last_seq {
+    fn arrive(&mut self, c: SwitchCommand, timers: &mut Timers) {
+        let seen = self.pending.map_or(self.last_seq, |(p, _)| p.header.seq);
+        if c.header.seq == seen {
             return;
         }
         let now = monotonic_ns();
@@ -195,11 +199,21 @@ impl LivePlant {
             timers.record(hist::CASCADE_INNER, now.saturating_sub(input));
             self.last_input_ns = input;
         }
-        self.integrate_to(now);
+        // Two commands within one plant period (rare): the older one is applied now.
+        self.apply_pending();
+        self.pending = Some((c, now));
+    }
+
+    /// Applies the pending command at its arrival instant, integrating up to it first.
+    fn apply_pending(&mut self) {
+        let Some((c, at)) = self.pending.take() else {
+            return;
+        };
+        self.integrate_to(at);
         self.last_seq = c.header.seq;
         self.plant.command(&c);
         self.in_force = c;
-        self.last_cmd_ns = now;
+        self.last_cmd_ns = at;
         self.tripped = false;
     }
 }
@@ -237,6 +251,7 @@ fn realtime(
         trips: 0,
         last_origin_ns: 0,
         last_input_ns: 0,
+        pending: None,
         in_force: SwitchCommand {
             header: fjstack_contract::messages::Header::new(
                 RoleId::Plant,
@@ -253,24 +268,32 @@ fn realtime(
         },
     };
     let stats_every = (1_000_000_000 / period_ns).max(1);
+    // One cycle per sensor period of the run: the deadlines 0 .. duration x rate.
+    let periods = (config.sim.duration * f64::from(rt.sensor_rate)).round() as u64;
     let mut port_error = None;
     loop {
         let timers = &mut p.timers;
         let wake = timer.wait_polling(|| match ports::latest(&ports.commands) {
-            Ok(Some(c)) => live.take(c, timers),
+            Ok(Some(c)) => live.arrive(c, timers),
             Ok(None) => {}
             Err(e) => port_error = Some(e),
         });
         if let Some(e) = port_error.take() {
             return Err(e.into());
         }
+        if wake.n >= periods {
+            // The run ends at the deadline of index `periods`; count only the deadlines before
+            // it that a late last cycle passed.
+            p.stats.skipped += periods.saturating_sub(wake.n - wake.skipped);
+            break;
+        }
         p.stats.skipped += wake.skipped;
         p.timers.wake(wake.deadline_ns, wake.woke_ns);
-        let now = monotonic_ns();
-        live.integrate_to(now);
         if let Some(c) = ports::latest(&ports.commands)? {
-            live.take(c, &mut p.timers);
+            live.arrive(c, &mut p.timers);
         }
+        live.apply_pending();
+        live.integrate_to(monotonic_ns());
         let t = (live.last_ns - go.epoch_ns) as f64 * 1e-9;
         let s = live.plant.sample(wake.n, t);
         ports::publish_stamped(&ports.sensors, s)?;
@@ -280,7 +303,7 @@ fn realtime(
         p.stats.cycles += 1;
         p.stats.watchdog_trips = live.trips;
         p.stats.rejected_inputs = live.plant.rejected();
-        if !recorder.on_tick(&s, &live.in_force, circle.angles_at(t)) || t >= config.sim.duration {
+        if !recorder.on_tick(&s, &live.in_force, circle.angles_at(t)) {
             break;
         }
         if monotonic_ns() > wake.deadline_ns + period_ns {
@@ -294,11 +317,6 @@ fn realtime(
         }
     }
     p.write_hlog("plant", (live.last_ns - go.epoch_ns) as f64 * 1e-9)?;
-    // Deadlines that passed while the last cycle ran late count as skipped, so that cycles
-    // plus skipped deadlines are exactly the sensor periods up to the last sample.
-    p.stats.skipped = timer
-        .deadlines_until(live.last_ns)
-        .saturating_sub(p.stats.cycles);
     live.plant.open_all();
     *plant = live.plant;
     Ok(())

@@ -47,15 +47,6 @@ impl Periodic {
         }
     }
 
-    /// How many deadlines lie at or before `t_ns` (a cycle that ran late passed some).
-    pub fn deadlines_until(&self, t_ns: u64) -> u64 {
-        if t_ns < self.start_ns {
-            0
-        } else {
-            (t_ns - self.start_ns) / self.period_ns + 1
-        }
-    }
-
     /// The deadline of index `n` (ns).
     pub fn deadline(&self, n: u64) -> u64 {
         self.start_ns + n * self.period_ns
