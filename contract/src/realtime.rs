@@ -78,15 +78,18 @@ impl Default for RealtimeParams {
             phase_us,
         };
         Self {
-            // Phase alignment (the way EtherCAT masters shift the sync point): the plant
-            // samples at 0 and every loop wakes 10 us later, when the sample has arrived. The
-            // position and torque loops share CPU 0 and wake together; the position loop's
-            // higher priority makes it run first, so the torque loop, running right after it,
-            // reads the setpoint computed from the same sample (a separate later phase for the
-            // torque loop measured slower: it waits for its own wake-up).
+            // Phase alignment (the way EtherCAT masters shift the sync point), staggered so
+            // that no two loops of CPU 0 are due at once: the plant samples at 0 (and every
+            // 50 us), the innermost loop wakes 10 us later on the fresh sample, the position
+            // loop at 20 us and the torque loop at 30 us, just after the position loop's output
+            // is due; the innermost loop's next wake (60 us) takes the torque loop's output.
+            // Measured against waking all three together at 10 us (4-s runs, SME and ERF): the
+            // innermost loop's wake lateness p50 falls from ~10 us to 0.1 us (it no longer
+            // waits behind the higher-priority loops), fewer watchdog trips, equal tracking; the
+            // position-to-actuation latency rises from ~35 to ~62 us p50.
             plant: role(WaitStrategy::Spin, 0, 1, 0.0),
-            position: role(WaitStrategy::Sleep, 76, 0, 10.0),
-            torque: role(WaitStrategy::Sleep, 75, 0, 10.0),
+            position: role(WaitStrategy::Sleep, 76, 0, 20.0),
+            torque: role(WaitStrategy::Sleep, 75, 0, 30.0),
             current: RoleRealtime {
                 margin_us: 40.0,
                 ..role(WaitStrategy::Hybrid, 70, 0, 10.0)
