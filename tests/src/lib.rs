@@ -100,62 +100,76 @@ pub fn stack_files(id: &str) -> Vec<PathBuf> {
     fjstack_runtime::ports::stack_files(id)
 }
 
-/// The keys documented in the `n`-th text block of docs/REPORT.md (placeholders in angle
-/// brackets left out).
-pub fn documented_keys(n: usize) -> Vec<String> {
+/// The JSON keys docs/REPORT.md documents: every quoted lowercase word followed by a colon in
+/// its ```text blocks (comments after `//` left out).
+pub fn documented_keys() -> std::collections::BTreeSet<String> {
     let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/REPORT.md"))
         .expect("docs/REPORT.md");
-    let block = doc
-        .split("```text")
-        .nth(n + 1)
-        .and_then(|b| b.split("```").next())
-        .expect("block");
-    let mut keys = Vec::new();
-    for line in block.lines() {
-        let code = line.split("//").next().unwrap_or("");
-        // A key is a quoted lowercase word followed by a colon.
-        for (i, key) in code.split('"').enumerate().filter(|(i, _)| i % 2 == 1) {
-            let after = code.split('"').nth(i + 1).unwrap_or("");
-            let word = !key.is_empty()
-                && key
-                    .bytes()
-                    .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
-            if word && after.trim_start().starts_with(':') && !keys.iter().any(|k| k == key) {
-                keys.push(key.to_owned());
+    let mut keys = std::collections::BTreeSet::new();
+    for block in doc.split("```text").skip(1) {
+        let block = block.split("```").next().unwrap_or("");
+        for line in block.lines() {
+            let code = line.split("//").next().unwrap_or("");
+            let parts: Vec<&str> = code.split('"').collect();
+            for i in (1..parts.len()).step_by(2) {
+                let key = parts[i];
+                let after = parts.get(i + 1).copied().unwrap_or("");
+                let word = !key.is_empty()
+                    && key
+                        .bytes()
+                        .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
+                if word && after.trim_start().starts_with(':') {
+                    keys.insert(key.to_owned());
+                }
             }
         }
     }
     keys
 }
 
-/// Every object key anywhere in `v`.
-pub fn all_keys(v: &serde_json::Value, out: &mut std::collections::BTreeSet<String>) {
-    match v {
-        serde_json::Value::Object(m) => {
-            for (k, x) in m {
-                out.insert(k.clone());
-                all_keys(x, out);
-            }
-        }
-        serde_json::Value::Array(a) => a.iter().for_each(|x| all_keys(x, out)),
-        _ => {}
+/// The report schema, docs/report.schema.json.
+pub fn report_schema() -> serde_json::Value {
+    read_json(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../docs/report.schema.json"
+    )))
+}
+
+/// Validates `report` against docs/report.schema.json; the error lists every violation.
+pub fn validate_report(report: &serde_json::Value) -> Result<(), String> {
+    let mut schemas = boon::Schemas::new();
+    let mut compiler = boon::Compiler::new();
+    let url = "file:///fjstack/report.schema.json";
+    compiler
+        .add_resource(url, report_schema())
+        .map_err(|e| format!("{e:#}"))?;
+    let index = compiler
+        .compile(url, &mut schemas)
+        .map_err(|e| format!("schema does not compile: {e:#}"))?;
+    schemas.validate(report, index).map_err(|e| format!("{e}"))
+}
+
+/// Asserts that `report` conforms to docs/report.schema.json.
+pub fn assert_valid_report(report: &serde_json::Value) {
+    if let Err(e) = validate_report(report) {
+        panic!("report.json does not match docs/report.schema.json:\n{e}");
     }
 }
 
-/// Asserts that every key documented in the given blocks of docs/REPORT.md appears in `report`.
-pub fn assert_documented_schema(report: &serde_json::Value, blocks: &[usize], except: &[&str]) {
-    let mut have = std::collections::BTreeSet::new();
-    all_keys(report, &mut have);
-    for b in blocks {
-        let keys = documented_keys(*b);
-        assert!(keys.len() > 5, "block {b} documents too few keys: {keys:?}");
-        for k in keys {
-            if !except.contains(&k.as_str()) {
-                assert!(
-                    have.contains(&k),
-                    "documented key '{k}' missing from the report"
-                );
+/// Every property name the schema defines (keys of its `properties` objects).
+pub fn schema_keys(schema: &serde_json::Value, out: &mut std::collections::BTreeSet<String>) {
+    match schema {
+        serde_json::Value::Object(m) => {
+            for (k, v) in m {
+                if k == "properties" {
+                    if let serde_json::Value::Object(props) = v {
+                        out.extend(props.keys().cloned());
+                    }
+                }
+                schema_keys(v, out);
             }
         }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| schema_keys(x, out)),
+        _ => {}
     }
 }

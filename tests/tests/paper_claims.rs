@@ -117,8 +117,11 @@ fn paper_profile_passes_a1_to_a8() {
 fn default_profile_passes_a1_to_a5_a7_a8() {
     let (dir, r) = run_profile("default");
     assert_eq!(r["profile"], "default");
-    // The report holds every key docs/REPORT.md documents for `sim` (timing is `run` only).
-    fjstack_tests::assert_documented_schema(&r, &[0], &["timing"]);
+    // The report matches docs/report.schema.json, and a wrong type in it would not.
+    fjstack_tests::assert_valid_report(&r);
+    let mut broken = r.clone();
+    broken["cases"][0]["tracking"]["diverged"] = serde_json::json!("no");
+    assert!(fjstack_tests::validate_report(&broken).is_err());
     check_claims(&r, 3.0);
     // A6 is judged but not required: with the deadbeat outer loop the SME is well damped.
     assert_eq!(outcome(&r, "A6"), "not-required");

@@ -68,6 +68,7 @@ fn lockstep_equals_offline() {
             );
             let r = read_json(&dir.path().join(format!("ls-{ctrl}-{k}/report.json")));
             assert_eq!(r["clock"], "lockstep");
+            fjstack_tests::assert_valid_report(&r);
             let lt = &r["cases"][0]["tracking"];
             let st = sim["cases"]
                 .as_array()
@@ -126,23 +127,20 @@ fn realtime_run_completes_and_cleans_up() {
             "{role} sent no final statistics"
         );
     }
-    // Every sensor period of the run was either a plant cycle or a deadline it skipped.
+    // Every sensor period of the run was either a plant cycle or a deadline it skipped:
+    // exactly duration x rate of them (the run ends at the deadline of index 20,000).
     let p = &roles["plant"];
     let covered = p["cycles"].as_u64().unwrap() + p["skipped_deadlines"].as_u64().unwrap();
     let tracking = &r["cases"][0]["tracking"];
-    let t_end = tracking["t_end_s"].as_f64().unwrap();
-    // Deadlines at 0, 50 us, ... up to the last sample: floor(t_end rate) + 1 (+-1 for the
-    // rounding of t_end to a float).
-    let periods = (t_end * 20_000.0).floor() as u64 + 1;
-    assert!(
-        covered.abs_diff(periods) <= 1,
-        "plant covered {covered} sensor periods, {periods} passed in {t_end} s"
-    );
     if tracking["diverged"] == false {
-        assert!(t_end >= 1.0, "the plant stopped at {t_end} s");
+        assert_eq!(
+            covered, 20_000,
+            "plant cycles plus skipped deadlines in 1 s at 20 kHz"
+        );
     }
-    // Every key docs/REPORT.md documents for a report and its timing object is present.
-    fjstack_tests::assert_documented_schema(&r, &[0, 1], &[]);
+    // The report, its timing object included, matches docs/report.schema.json.
+    fjstack_tests::assert_valid_report(&r);
+    assert!(r["cases"][0]["timing"]["floor"].is_object(), "no floor");
     // The timing section is present and self-consistent.
     let timing = &r["cases"][0]["timing"];
     let hist_keys = ["p50", "p90", "p99", "p999", "max", "count"];
@@ -293,5 +291,45 @@ fn interrupt_stops_cleanly_and_still_reports() {
     let t_end = r["cases"][0]["tracking"]["t_end_s"].as_f64().unwrap();
     assert!(t_end > 0.0 && t_end < 20.0, "{t_end}");
     assert!(r["cases"][0]["timing"]["roles"]["plant"]["cycles"].as_u64() > Some(0));
+    assert_clean(&id);
+}
+
+#[test]
+fn bench_measures_every_hop_in_one_run() {
+    let _serial = serial();
+    let dir = Scratch::new("bench");
+    let child = std::process::Command::new(fjstack_tests::bin("supervisor"))
+        .args(["bench", "--out", &dir.arg("out")])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn supervisor bench");
+    let id = format!("bench{}", child.id());
+    let o = child.wait_with_output().expect("supervisor bench");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = read_json(&dir.path().join("out/report.json"));
+    fjstack_tests::assert_valid_report(&r);
+    assert_eq!(r["clock"], "bench");
+    for (key, trips) in [
+        ("iceoryx2_poll_hop_ns", 20_000),
+        ("iceoryx2_event_hop_ns", 2_000),
+        ("uds_poll_hop_ns", 20_000),
+        ("atomic_hop_ns", 20_000),
+    ] {
+        let h = &r["bench"][key];
+        assert_eq!(h["count"].as_u64(), Some(trips), "{key}: {h}");
+        let p = |k: &str| h[k].as_f64().unwrap();
+        assert!(
+            0.0 < p("p50") && p("p50") <= p("p99") && p("p99") <= p("max"),
+            "{key}: {h}"
+        );
+    }
+    for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
+        let h = &r["floor"]["waker_lateness_us"][role];
+        assert!(h["count"].as_u64().unwrap() > 0, "{role} waker: {h}");
+    }
+    // The stdout summary states the ratios the issue asks for.
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("atomic") && out.contains("Unix"), "{out}");
     assert_clean(&id);
 }
