@@ -9,7 +9,9 @@ use fjstack_runtime::Schedule;
 pub fn run() -> Result<(), RoleError> {
     let mut p = RoleProcess::start(RoleId::Current, "current-loop")?;
     let schedule = Schedule::new(&p.config.rates, p.args.controller);
-    let sensors = p.stack.subscriber::<SensorSample>(services::SENSORS)?;
+    let sensors = p
+        .stack
+        .subscriber_newest::<SensorSample>(services::SENSORS)?;
     let mut setpoint =
         Upstream::<CurrentSetpoint>::new(&p, services::CURRENT_SETPOINT, schedule.torque)?;
     let out = p

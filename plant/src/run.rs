@@ -35,7 +35,7 @@ pub fn run() -> Result<(), RoleError> {
         sensors: p.stack.publisher::<SensorSample>(services::SENSORS)?,
         commands: p
             .stack
-            .subscriber::<SwitchCommand>(services::SWITCH_COMMAND)?,
+            .subscriber_newest::<SwitchCommand>(services::SWITCH_COMMAND)?,
         setpoints: p
             .stack
             .subscriber::<TorqueSetpoint>(services::TORQUE_SETPOINT)?,

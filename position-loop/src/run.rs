@@ -7,7 +7,9 @@ use fjstack_runtime::process::{RoleError, RoleProcess};
 
 pub fn run() -> Result<(), RoleError> {
     let mut p = RoleProcess::start(RoleId::Position, "position-loop")?;
-    let sensors = p.stack.subscriber::<SensorSample>(services::SENSORS)?;
+    let sensors = p
+        .stack
+        .subscriber_newest::<SensorSample>(services::SENSORS)?;
     let out = p
         .stack
         .publisher::<TorqueSetpoint>(services::TORQUE_SETPOINT)?;

@@ -143,6 +143,19 @@ impl Stack {
             .map_err(|e| err(format!("subscriber {service}"))(&e))
     }
 
+    /// A subscriber on `service` that keeps only the newest sample: a consumer that holds
+    /// the latest value (a sensor reading, a switch command) need not receive the stale ones.
+    pub fn subscriber_newest<T: Debug + Copy + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<Sub<T>, PortError> {
+        self.pubsub::<T>(service)?
+            .subscriber_builder()
+            .buffer_size(1)
+            .create()
+            .map_err(|e| err(format!("subscriber {service}"))(&e))
+    }
+
     fn event(
         &self,
         service: &str,

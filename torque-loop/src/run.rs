@@ -14,7 +14,9 @@ pub fn run() -> Result<(), RoleError> {
     let mut p = RoleProcess::start(RoleId::Torque, "torque-loop")?;
     let controller = p.args.controller;
     let schedule = Schedule::new(&p.config.rates, controller);
-    let sensors = p.stack.subscriber::<SensorSample>(services::SENSORS)?;
+    let sensors = p
+        .stack
+        .subscriber_newest::<SensorSample>(services::SENSORS)?;
     let mut setpoint =
         Upstream::<TorqueSetpoint>::new(&p, services::TORQUE_SETPOINT, schedule.position)?;
     let to_current = p
