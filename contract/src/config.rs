@@ -129,6 +129,36 @@ pub struct SimParams {
     pub lockstep_cpu: i32,
 }
 
+/// Per-role command lines: the executable (and its leading arguments) that `supervisor run`
+/// starts for a role instead of the built-in binary. Empty: the built-in binary next to the
+/// supervisor. The supervisor appends the role arguments documented in docs/CONTRACT.md.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Commands {
+    /// The plant (a bridge to a real drive and robot, for instance).
+    pub plant: Vec<String>,
+    /// The position loop.
+    pub position_loop: Vec<String>,
+    /// The torque loop.
+    pub torque_loop: Vec<String>,
+    /// The current loop.
+    pub current_loop: Vec<String>,
+}
+
+impl Commands {
+    /// The command line configured for role `name` (plant, position-loop, ...), if any.
+    pub fn for_role(&self, name: &str) -> Option<&[String]> {
+        let c = match name {
+            "plant" => &self.plant,
+            "position-loop" => &self.position_loop,
+            "torque-loop" => &self.torque_loop,
+            "current-loop" => &self.current_loop,
+            _ => return None,
+        };
+        (!c.is_empty()).then_some(c.as_slice())
+    }
+}
+
 /// A complete run configuration (all sections have defaults from the chosen profile).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
@@ -155,6 +185,8 @@ pub struct Config {
     pub sim: SimParams,
     /// Real-time settings (the `realtime` clock).
     pub realtime: crate::realtime::RealtimeParams,
+    /// Command lines that replace the built-in role binaries in `supervisor run`.
+    pub command: Commands,
 }
 
 /// Why a configuration was refused. Each message fits one line and names the offending value.
@@ -217,6 +249,7 @@ impl Config {
                 lockstep_cpu: 0,
             },
             realtime: crate::realtime::RealtimeParams::default(),
+            command: Commands::default(),
         };
         match profile {
             Profile::Default => base,
@@ -428,6 +461,17 @@ impl Config {
             0,
             1_000_000,
         );
+        for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
+            if let Some(cmd) = self.command.for_role(role) {
+                if cmd[0].trim().is_empty() {
+                    c.fail(
+                        &format!("command.{role}"),
+                        format!("{cmd:?}"),
+                        "[] (the built-in binary) or an executable first".into(),
+                    );
+                }
+            }
+        }
         c.first.map_or(Ok(()), Err)
     }
 

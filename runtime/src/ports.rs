@@ -2,6 +2,7 @@
 //! publishers, subscribers and events on `fjstack/<stack-id>/<service>`.
 
 use fjstack_contract::messages::services;
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -88,6 +89,27 @@ impl Stack {
     /// The node.
     pub fn node(&self) -> &Node<ipc::Service> {
         &self.node
+    }
+
+    /// Whether a live node named `name` is in this stack (its owner process holds the node's
+    /// lock); how the supervisor watches a role it did not start.
+    pub fn node_alive(&self, name: &str) -> Result<bool, PortError> {
+        let mut alive = false;
+        Node::<ipc::Service>::list(self.node.config(), |state| {
+            if let NodeState::Alive(view) = state {
+                if view
+                    .details()
+                    .as_ref()
+                    .is_some_and(|d| d.name().as_str() == name)
+                {
+                    alive = true;
+                    return CallbackProgression::Stop;
+                }
+            }
+            CallbackProgression::Continue
+        })
+        .map_err(|e| err("node list")(&e))?;
+        Ok(alive)
     }
 
     /// The stack id.

@@ -68,6 +68,24 @@ pub struct RunArgs {
     /// Stack id (1-32 of [A-Za-z0-9_-]); default derived from the pid and start time.
     #[arg(long, value_parser = parse_stack_id)]
     pub stack_id: Option<String>,
+    /// Do not start ROLE (plant, position-loop, torque-loop, current-loop): wait for an
+    /// outside process to attach with the arguments the supervisor prints (repeatable).
+    #[arg(long, value_name = "ROLE", value_parser = parse_role)]
+    pub external: Vec<String>,
+    /// How long to wait for external roles to attach (s).
+    #[arg(long, default_value = "60", value_parser = parse_duration)]
+    pub attach_timeout: f64,
+}
+
+/// The roles a stack can run, by process name.
+pub const ROLES: [&str; 4] = ["plant", "position-loop", "torque-loop", "current-loop"];
+
+fn parse_role(s: &str) -> Result<String, String> {
+    if ROLES.contains(&s) {
+        Ok(s.to_owned())
+    } else {
+        Err(format!("role '{s}' must be one of {}", ROLES.join(", ")))
+    }
 }
 
 fn parse_controller(s: &str) -> Result<Controller, String> {
@@ -181,6 +199,9 @@ pub enum UsageError {
     /// The configuration was refused.
     #[error("{0}")]
     Config(#[from] ConfigError),
+    /// An option does not fit the rest of the command line.
+    #[error("{0}")]
+    Option(String),
 }
 
 /// Loads and checks the configuration: `file` (if any) laid over `profile`.

@@ -5,7 +5,7 @@ use crate::cli::{RunArgs, UsageError};
 use crate::plots;
 use crate::report::{Cascade, CaseReport, Hist, RatesHz, RoleTiming, Timing};
 use crate::simulate::{case_dir, write_report};
-use crate::stack::{Ending, RoleSpec, StackRun};
+use crate::stack::{Ending, Launch, RoleSpec, StackRun};
 use anyhow::Context;
 use fjstack_contract::messages::RoleId;
 use fjstack_contract::messages::{hist, RoleStats};
@@ -30,6 +30,10 @@ pub struct RunPlan {
     pub out: PathBuf,
     /// Stack id.
     pub stack_id: String,
+    /// Roles an outside process provides.
+    pub external: Vec<String>,
+    /// How long to wait for them to attach.
+    pub attach_timeout: Duration,
 }
 
 /// Turns the command line into a plan, or a usage error; nothing is written.
@@ -46,12 +50,22 @@ pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
             .map_or(0, |d| d.as_millis());
         format!("s{}-{}", std::process::id(), t % 100_000_000)
     });
+    for role in &args.external {
+        if role == "current-loop" && !args.controller.uses_current_loop() {
+            return Err(UsageError::Option(format!(
+                "--external current-loop: the {} runs no current loop",
+                args.controller.name().to_uppercase()
+            )));
+        }
+    }
     Ok(RunPlan {
         config,
         controller: args.controller,
         clock: args.clock,
         out: args.out.clone(),
         stack_id,
+        external: args.external.clone(),
+        attach_timeout: Duration::from_secs_f64(args.attach_timeout),
     })
 }
 
@@ -82,25 +96,26 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         let _ = std::fs::remove_file(case_out.join(f));
     }
     let mut roles = vec![
-        RoleSpec {
-            name: "plant",
-            role: RoleId::Plant,
-        },
-        RoleSpec {
-            name: "position-loop",
-            role: RoleId::Position,
-        },
-        RoleSpec {
-            name: "torque-loop",
-            role: RoleId::Torque,
-        },
+        ("plant", RoleId::Plant),
+        ("position-loop", RoleId::Position),
+        ("torque-loop", RoleId::Torque),
     ];
     if plan.controller.uses_current_loop() {
-        roles.push(RoleSpec {
-            name: "current-loop",
-            role: RoleId::Current,
-        });
+        roles.push(("current-loop", RoleId::Current));
     }
+    let roles = roles
+        .into_iter()
+        .map(|(name, role)| {
+            let launch = if plan.external.iter().any(|e| e == name) {
+                Launch::External
+            } else if let Some(cmd) = plan.config.command.for_role(name) {
+                Launch::Command(cmd.to_vec())
+            } else {
+                Launch::Builtin
+            };
+            RoleSpec { name, role, launch }
+        })
+        .collect();
     let common_args = vec![
         "--stack-id".into(),
         plan.stack_id.clone(),
@@ -137,6 +152,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         plant_out: &case_out,
         duration_s: plan.config.sim.duration,
         wall_limit,
+        attach_timeout: plan.attach_timeout,
     }
     .run()?;
     let wall = started.elapsed().as_secs_f64();

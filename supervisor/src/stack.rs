@@ -37,6 +37,18 @@ pub fn interrupted() -> bool {
     INTERRUPTED.load(Ordering::SeqCst)
 }
 
+/// How a role's process comes to be.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Launch {
+    /// The built-in binary next to the supervisor's own executable.
+    Builtin,
+    /// A configured command line (`[command]`), the role arguments appended.
+    Command(Vec<String>),
+    /// An outside process attaches by itself; the supervisor prints the arguments it needs
+    /// and watches its iceoryx2 node instead of a child.
+    External,
+}
+
 /// A role to start.
 #[derive(Debug, Clone)]
 pub struct RoleSpec {
@@ -44,6 +56,8 @@ pub struct RoleSpec {
     pub name: &'static str,
     /// Role id.
     pub role: RoleId,
+    /// How it is started.
+    pub launch: Launch,
 }
 
 /// How the run ended.
@@ -81,7 +95,8 @@ pub struct RunResult {
 
 struct Running {
     spec: RoleSpec,
-    child: Child,
+    /// None for an external role.
+    child: Option<Child>,
     exited: Option<ExitStatus>,
 }
 
@@ -101,7 +116,14 @@ pub struct StackRun<'a> {
     pub duration_s: f64,
     /// Give up after this much wall time.
     pub wall_limit: Duration,
+    /// How long external roles may take to attach.
+    pub attach_timeout: Duration,
 }
+
+/// How long a spawned role may take to open its ports.
+const READY_TIMEOUT: Duration = Duration::from_secs(30);
+/// How often the liveness of external roles' nodes is checked.
+const NODE_CHECK: Duration = Duration::from_millis(100);
 
 fn exe_dir() -> PathBuf {
     std::env::current_exe()
@@ -134,19 +156,19 @@ impl StackRun<'_> {
         };
         let spawned = self.spawn_all(&mut running);
         if let Err(e) = spawned {
-            stop_all(&control, &mut running, ControlCommand::Stop);
+            stop_all(&stack, &control, &mut running, ControlCommand::Stop);
             drop(subs);
             drop(stack);
             ports::remove_stack_files(self.id);
             return Err(e);
         }
-        result.ending = self.supervise(&control, &subs, &mut running, &mut result.stats);
+        result.ending = self.supervise(&stack, &control, &subs, &mut running, &mut result.stats);
         let cmd = if matches!(result.ending, Ending::RoleFailed { .. }) {
             ControlCommand::SafeState
         } else {
             ControlCommand::Stop
         };
-        stop_all(&control, &mut running, cmd);
+        stop_all(&stack, &control, &mut running, cmd);
         for (name, s) in &subs {
             let _ = ports::drain(s, |v| {
                 result.stats.insert(name.clone(), *v);
@@ -162,32 +184,72 @@ impl StackRun<'_> {
         Ok(result)
     }
 
+    fn role_args(&self) -> Vec<String> {
+        let mut args = self.common_args.clone();
+        args.push("--out".into());
+        args.push(self.plant_out.display().to_string());
+        args
+    }
+
     fn spawn_all(&self, running: &mut Vec<Running>) -> anyhow::Result<()> {
         let dir = exe_dir();
+        let args = self.role_args();
         for spec in &self.roles {
-            let exe = dir.join(spec.name);
-            let mut cmd = Command::new(&exe);
-            cmd.args(&self.common_args)
-                .arg("--out")
-                .arg(self.plant_out)
-                .stdin(Stdio::null());
+            let argv = match &spec.launch {
+                Launch::Builtin => vec![dir.join(spec.name).display().to_string()],
+                Launch::Command(c) => c.clone(),
+                Launch::External => {
+                    self.announce_external(spec, &dir, &args)?;
+                    running.push(Running {
+                        spec: spec.clone(),
+                        child: None,
+                        exited: None,
+                    });
+                    continue;
+                }
+            };
+            let mut cmd = Command::new(&argv[0]);
+            cmd.args(&argv[1..]).args(&args).stdin(Stdio::null());
             // Own process group: a Ctrl-C in the terminal reaches the supervisor only, which
             // then stops the roles in order and still collects what they have.
             cmd.process_group(0);
             let child = cmd
                 .spawn()
-                .map_err(|e| anyhow::anyhow!("cannot start {}: {e}", exe.display()))?;
+                .map_err(|e| anyhow::anyhow!("cannot start {} ({}): {e}", spec.name, argv[0]))?;
             running.push(Running {
                 spec: spec.clone(),
-                child,
+                child: Some(child),
                 exited: None,
             });
         }
         Ok(())
     }
 
+    /// Writes the role arguments an external process needs to `<out>/<role>.args` (one per
+    /// line) and prints how to start it.
+    fn announce_external(
+        &self,
+        spec: &RoleSpec,
+        dir: &Path,
+        args: &[String],
+    ) -> anyhow::Result<()> {
+        let file = self.plant_out.join(format!("{}.args", spec.name));
+        std::fs::write(&file, args.join("\n") + "\n")
+            .map_err(|e| anyhow::anyhow!("writing {}: {e}", file.display()))?;
+        eprintln!(
+            "supervisor: waiting up to {:.0} s for external {} to attach; start it with\n  {} {}\n(the arguments, one per line: {})",
+            self.attach_timeout.as_secs_f64(),
+            spec.name,
+            dir.join(spec.name).display(),
+            args.join(" "),
+            file.display()
+        );
+        Ok(())
+    }
+
     fn supervise(
         &self,
+        stack: &Stack,
         control: &Pub<Control>,
         subs: &[(String, Sub<RoleStats>)],
         running: &mut [Running],
@@ -210,13 +272,22 @@ impl StackRun<'_> {
             if interrupted() {
                 return Ending::Interrupted;
             }
-            if start.elapsed() > Duration::from_secs(30) {
-                let missing: Vec<_> = subs
-                    .iter()
-                    .map(|s| s.0.as_str())
-                    .filter(|n| !stats.contains_key(*n))
-                    .collect();
-                return Ending::NotReady(missing.join(", "));
+            // A spawned role has READY_TIMEOUT to open its ports, an external one the
+            // attach timeout.
+            let late: Vec<_> = running
+                .iter()
+                .filter(|r| !stats.contains_key(r.spec.name))
+                .filter(|r| {
+                    let limit = match r.child {
+                        Some(_) => READY_TIMEOUT,
+                        None => self.attach_timeout,
+                    };
+                    start.elapsed() > limit
+                })
+                .map(|r| r.spec.name)
+                .collect();
+            if !late.is_empty() {
+                return Ending::NotReady(late.join(", "));
             }
             std::thread::sleep(Duration::from_millis(2));
         }
@@ -224,10 +295,17 @@ impl StackRun<'_> {
         let epoch_ns = monotonic_ns() + 100_000_000;
         send(control, ControlCommand::Run, epoch_ns, self.duration_s);
         let begun = Instant::now();
+        let mut node_checked = Instant::now();
         loop {
             collect(stats);
             if let Some(e) = check_children(running, begun) {
                 return e;
+            }
+            if node_checked.elapsed() >= NODE_CHECK {
+                node_checked = Instant::now();
+                if let Some(e) = check_external(stack, running, begun) {
+                    return e;
+                }
             }
             if running
                 .iter()
@@ -263,12 +341,38 @@ fn send(control: &Pub<Control>, cmd: ControlCommand, epoch_ns: u64, duration_s: 
     let _ = ports::publish(control, c);
 }
 
+/// An external role whose node is gone failed; an external plant whose node is gone after
+/// its final statistics completed the run (its process cannot be reaped by us).
+fn check_external(stack: &Stack, running: &mut [Running], start: Instant) -> Option<Ending> {
+    for r in running
+        .iter_mut()
+        .filter(|r| r.child.is_none() && r.exited.is_none())
+    {
+        if !stack.node_alive(r.spec.name).unwrap_or(true) {
+            r.exited = Some(ExitStatus::default());
+            return Some(if r.spec.role == RoleId::Plant {
+                Ending::Completed
+            } else {
+                Ending::RoleFailed {
+                    role: r.spec.name.to_owned(),
+                    after_s: start.elapsed().as_secs_f64(),
+                    status: "its iceoryx2 node is gone (external process)".into(),
+                }
+            });
+        }
+    }
+    None
+}
+
 /// Reaps exited children; a role other than the plant exiting, or the plant failing, is a
 /// role failure.
 fn check_children(running: &mut [Running], start: Instant) -> Option<Ending> {
     for r in running.iter_mut() {
+        let Some(child) = r.child.as_mut() else {
+            continue;
+        };
         if r.exited.is_none() {
-            if let Ok(Some(status)) = r.child.try_wait() {
+            if let Ok(Some(status)) = child.try_wait() {
                 r.exited = Some(status);
                 let clean = status.success() && r.spec.role == RoleId::Plant;
                 if !clean {
@@ -284,19 +388,24 @@ fn check_children(running: &mut [Running], start: Instant) -> Option<Ending> {
     None
 }
 
-/// Stop escalation: control command, then SIGTERM, then SIGKILL; every child is reaped.
-fn stop_all(control: &Pub<Control>, running: &mut [Running], cmd: ControlCommand) {
+/// Stop escalation: control command, then SIGTERM, then SIGKILL; every child is reaped. An
+/// external role gets the control command and is waited for (its node leaving), not killed.
+fn stop_all(stack: &Stack, control: &Pub<Control>, running: &mut [Running], cmd: ControlCommand) {
     send(control, cmd, 0, 0.0);
     let wait = |running: &mut [Running], limit: Duration| {
         let t = Instant::now();
         while t.elapsed() < limit {
             let mut all = true;
-            for r in running.iter_mut() {
-                if r.exited.is_none() {
-                    match r.child.try_wait() {
-                        Ok(Some(s)) => r.exited = Some(s),
-                        _ => all = false,
+            for r in running.iter_mut().filter(|r| r.exited.is_none()) {
+                let gone = match r.child.as_mut() {
+                    Some(c) => c.try_wait().ok().flatten(),
+                    None => {
+                        (!stack.node_alive(r.spec.name).unwrap_or(false)).then(ExitStatus::default)
                     }
+                };
+                match gone {
+                    Some(s) => r.exited = Some(s),
+                    None => all = false,
                 }
             }
             if all {
@@ -310,14 +419,24 @@ fn stop_all(control: &Pub<Control>, running: &mut [Running], cmd: ControlCommand
         return;
     }
     for r in running.iter().filter(|r| r.exited.is_none()) {
-        // SAFETY: kill with a pid of our own, unreaped child.
-        unsafe { libc::kill(r.child.id() as libc::pid_t, libc::SIGTERM) };
+        match &r.child {
+            // SAFETY: kill with a pid of our own, unreaped child.
+            Some(c) => unsafe {
+                libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
+            },
+            None => eprintln!(
+                "warning: external {} did not stop; it is not ours to kill",
+                r.spec.name
+            ),
+        }
     }
     if wait(running, Duration::from_secs(2)) {
         return;
     }
     for r in running.iter_mut().filter(|r| r.exited.is_none()) {
-        let _ = r.child.kill();
-        r.exited = r.child.wait().ok();
+        if let Some(c) = r.child.as_mut() {
+            let _ = c.kill();
+            r.exited = c.wait().ok();
+        }
     }
 }

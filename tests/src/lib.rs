@@ -100,6 +100,14 @@ pub fn stack_files(id: &str) -> Vec<PathBuf> {
     fjstack_runtime::ports::stack_files(id)
 }
 
+/// Asserts that no process mentions stack `id` and none of its iceoryx2 files is left.
+pub fn assert_clean(id: &str) {
+    let procs = processes_mentioning(id);
+    assert!(procs.is_empty(), "processes left: {procs:?}");
+    let files = stack_files(id);
+    assert!(files.is_empty(), "iceoryx2 files left: {files:?}");
+}
+
 /// The JSON keys docs/REPORT.md documents: every quoted lowercase word followed by a colon in
 /// its ```text blocks (comments after `//` left out).
 pub fn documented_keys() -> std::collections::BTreeSet<String> {

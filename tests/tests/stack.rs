@@ -2,7 +2,7 @@
 //! completes with every role cycling, a dying role puts the plant in its safe state, and
 //! nothing (process or iceoryx2 file) is left behind.
 
-use fjstack_tests::{processes_mentioning, read_json, stack_files, stack_id, supervisor, Scratch};
+use fjstack_tests::{assert_clean, processes_mentioning, read_json, stack_id, supervisor, Scratch};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
@@ -11,19 +11,6 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn assert_clean(id: &str) {
-    assert!(
-        processes_mentioning(id).is_empty(),
-        "processes left: {:?}",
-        processes_mentioning(id)
-    );
-    assert!(
-        stack_files(id).is_empty(),
-        "iceoryx2 files left: {:?}",
-        stack_files(id)
-    );
 }
 
 /// For each law and both stiffnesses of the default profile, `run --clock lockstep` and `sim`

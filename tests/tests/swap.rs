@@ -1,0 +1,163 @@
+//! Swapping a role for another executable: a role started by an outside process
+//! (`run --external ROLE`) and a role started from a configured command line
+//! (`[command] <role> = [...]`). In lockstep the swapped-in process must give byte-identical
+//! telemetry: it speaks the same contract.
+
+use fjstack_tests::{assert_clean, bin, stack_id, supervisor, Scratch};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const CASE: &str = "sme-k10000";
+
+/// A short lockstep run of the SME with `extra` options; returns the supervisor's child.
+fn start_run(out: &str, id: &str, extra: &[&str]) -> Child {
+    Command::new(bin("supervisor"))
+        .args([
+            "run",
+            "--clock",
+            "lockstep",
+            "--controller",
+            "sme",
+            "--duration",
+            "0.3",
+            "--out",
+            out,
+            "--stack-id",
+            id,
+        ])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("supervisor starts")
+}
+
+/// Waits for `child` up to `limit`, killing it if it hangs.
+fn wait_bounded(child: &mut Child, limit: Duration) -> std::process::ExitStatus {
+    let t = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            return s;
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            panic!("process {} did not finish in {limit:?}", child.id());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn telemetry(out: &Path) -> Vec<u8> {
+    std::fs::read(out.join(CASE).join("telemetry.csv")).expect("telemetry written")
+}
+
+/// The reference: the same run with every role built in.
+fn reference(dir: &Scratch) -> Vec<u8> {
+    let id = stack_id("swap-ref");
+    let o = supervisor(&[
+        "run",
+        "--clock",
+        "lockstep",
+        "--controller",
+        "sme",
+        "--duration",
+        "0.3",
+        "--out",
+        &dir.arg("ref"),
+        "--stack-id",
+        &id,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    telemetry(&dir.path().join("ref"))
+}
+
+#[test]
+fn external_and_configured_roles_speak_the_contract() {
+    let dir = Scratch::new("swap");
+    let expected = reference(&dir);
+    assert!(expected.len() > 10_000);
+
+    // An outside process attaches as the current loop with the arguments the supervisor wrote.
+    let id = stack_id("swap-ext");
+    let out = dir.arg("ext");
+    let mut sup = start_run(&out, &id, &["--external", "current-loop"]);
+    let args_file = dir.path().join("ext").join(CASE).join("current-loop.args");
+    let t = Instant::now();
+    while !args_file.exists() {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "no {}",
+            args_file.display()
+        );
+        assert!(sup.try_wait().unwrap().is_none(), "supervisor exited early");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let text = std::fs::read_to_string(&args_file).unwrap();
+    let args: Vec<&str> = text.lines().collect();
+    assert!(args.contains(&id.as_str()), "{args:?}");
+    let mut role = Command::new(bin("current-loop"))
+        .args(&args)
+        .stdin(Stdio::null())
+        .spawn()
+        .expect("external current loop starts");
+    let status = wait_bounded(&mut sup, Duration::from_secs(120));
+    let mut err = String::new();
+    std::io::Read::read_to_string(sup.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    assert!(err.contains("external current-loop"), "{err}");
+    assert!(
+        wait_bounded(&mut role, Duration::from_secs(10)).success(),
+        "the external role did not stop cleanly"
+    );
+    assert!(
+        telemetry(&dir.path().join("ext")) == expected,
+        "the external current loop changed the telemetry"
+    );
+    assert_clean(&id);
+
+    // A configured command line: `env` runs the built-in torque loop with the role arguments.
+    let torque = bin("torque-loop").display().to_string();
+    let cfg = dir.path().join("command.toml");
+    std::fs::write(
+        &cfg,
+        format!("[command]\ntorque-loop = [\"env\", \"FJSTACK_SWAPPED=1\", \"{torque}\"]\n"),
+    )
+    .unwrap();
+    let id = stack_id("swap-cmd");
+    let cfg_arg = cfg.display().to_string();
+    let mut sup = start_run(&dir.arg("cmd"), &id, &["--config", &cfg_arg]);
+    let status = wait_bounded(&mut sup, Duration::from_secs(120));
+    assert!(status.success(), "configured command run failed");
+    assert!(
+        telemetry(&dir.path().join("cmd")) == expected,
+        "the configured torque loop changed the telemetry"
+    );
+    assert_clean(&id);
+
+    // The configured command is what starts: a missing executable fails the run, named.
+    std::fs::write(
+        &cfg,
+        "[command]\ntorque-loop = [\"/nonexistent/drive-bridge\"]\n",
+    )
+    .unwrap();
+    let id = stack_id("swap-bad");
+    let mut sup = start_run(&dir.arg("bad"), &id, &["--config", &cfg_arg]);
+    let status = wait_bounded(&mut sup, Duration::from_secs(60));
+    let mut err = String::new();
+    std::io::Read::read_to_string(sup.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(!status.success());
+    assert!(err.contains("/nonexistent/drive-bridge"), "{err}");
+    assert_clean(&id);
+}
+
+#[test]
+fn external_role_must_be_part_of_the_run() {
+    let o = supervisor(&["run", "--controller", "erf", "--external", "current-loop"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("current loop"), "{err}");
+    let o = supervisor(&["run", "--external", "gripper"]);
+    assert_eq!(o.status.code(), Some(2));
+}
