@@ -294,6 +294,29 @@ pub mod services {
     /// Role statistics (one service per role).
     pub const STATS: &str = "stats";
 
+    /// iceoryx2 resource prefix of a stack's files: `fjstack_<stack-id>_`.
+    pub const RESOURCE_PREFIX: &str = "fjstack_";
+
+    // Publish-subscribe service settings: every participant opens a service with these, so
+    // a bridge written against iceoryx2's C or C++ API must use the same.
+    /// Samples a late subscriber receives on connecting.
+    pub const HISTORY_SIZE: usize = 1;
+    /// Subscriber queue depth: holds the samples still in transit under the lockstep schedule.
+    pub const SUBSCRIBER_MAX_BUFFER_SIZE: usize = 4;
+    /// Publishers per service.
+    pub const MAX_PUBLISHERS: usize = 2;
+    /// Subscribers per service.
+    pub const MAX_SUBSCRIBERS: usize = 8;
+    /// Nodes per service.
+    pub const MAX_NODES: usize = 16;
+    // Event service settings (lockstep `tick/<role>` and `done`).
+    /// Largest event id.
+    pub const EVENT_ID_MAX_VALUE: usize = 7;
+    /// Notifiers per event service.
+    pub const MAX_NOTIFIERS: usize = 8;
+    /// Listeners per event service.
+    pub const MAX_LISTENERS: usize = 4;
+
     /// The full name of `service` in stack `stack_id`.
     pub fn name(stack_id: &str, service: &str) -> String {
         format!("fjstack/{stack_id}/{service}")
@@ -322,3 +345,130 @@ with_header!(
     Control,
     RoleStats
 );
+
+/// Why a consumer refused a payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Reject {
+    /// Another protocol version.
+    #[error("protocol version {0}, expected {PROTOCOL_VERSION}")]
+    Protocol(u32),
+    /// A field is NaN or infinite.
+    #[error("{0} is not finite")]
+    NotFinite(&'static str),
+    /// A field is outside its allowed values.
+    #[error("{0} is out of range")]
+    OutOfRange(&'static str),
+}
+
+/// A payload a consumer can check before using it (DESIGN.md section 3).
+pub trait Validate {
+    /// Ok if the payload may be used.
+    fn check(&self) -> Result<(), Reject>;
+}
+
+fn protocol(h: &Header) -> Result<(), Reject> {
+    if h.protocol == PROTOCOL_VERSION {
+        Ok(())
+    } else {
+        Err(Reject::Protocol(h.protocol))
+    }
+}
+
+fn finite(name: &'static str, v: &[f64]) -> Result<(), Reject> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Reject::NotFinite(name))
+    }
+}
+
+impl Validate for SensorSample {
+    fn check(&self) -> Result<(), Reject> {
+        protocol(&self.header)?;
+        finite("t", &[self.t])?;
+        for (name, v) in [
+            ("q", &self.q),
+            ("dq", &self.dq),
+            ("theta", &self.theta),
+            ("dtheta", &self.dtheta),
+            ("tau", &self.tau),
+            ("dtau", &self.dtau),
+            ("ddtau", &self.ddtau),
+            ("i_d", &self.i_d),
+            ("i_q", &self.i_q),
+            ("theta_e", &self.theta_e),
+        ] {
+            finite(name, v)?;
+        }
+        Ok(())
+    }
+}
+
+impl Validate for TorqueSetpoint {
+    fn check(&self) -> Result<(), Reject> {
+        protocol(&self.header)?;
+        finite("sample_t", &[self.sample_t])?;
+        finite("tau_d", &self.tau_d)?;
+        if self.saturated.iter().any(|s| *s > 1) {
+            return Err(Reject::OutOfRange("saturated"));
+        }
+        Ok(())
+    }
+}
+
+impl Validate for CurrentSetpoint {
+    fn check(&self) -> Result<(), Reject> {
+        protocol(&self.header)?;
+        finite("i_q_ref", &self.i_q_ref)?;
+        finite("i_d_ref", &self.i_d_ref)
+    }
+}
+
+impl Validate for SwitchCommand {
+    fn check(&self) -> Result<(), Reject> {
+        protocol(&self.header)?;
+        if self.legs.iter().flatten().any(|l| !(-1..=1).contains(l)) {
+            return Err(Reject::OutOfRange("legs"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setpoint() -> TorqueSetpoint {
+        TorqueSetpoint {
+            header: Header::new(
+                RoleId::Position,
+                1,
+                0,
+                SampleRef::default(),
+                SampleRef::default(),
+            ),
+            sample_t: 0.0,
+            tau_d: [1.0, -2.0],
+            saturated: [0, 1],
+            _pad: [0; 6],
+        }
+    }
+
+    #[test]
+    fn consumers_refuse_bad_payloads() {
+        assert_eq!(setpoint().check(), Ok(()));
+        let mut s = setpoint();
+        s.header.protocol = 2;
+        assert_eq!(s.check(), Err(Reject::Protocol(2)));
+        let mut s = setpoint();
+        s.tau_d[1] = f64::NAN;
+        assert_eq!(s.check(), Err(Reject::NotFinite("tau_d")));
+        let mut s = setpoint();
+        s.saturated[0] = 7;
+        assert_eq!(s.check(), Err(Reject::OutOfRange("saturated")));
+        assert_eq!(
+            Reject::NotFinite("tau_d").to_string(),
+            "tau_d is not finite"
+        );
+    }
+}

@@ -20,15 +20,9 @@ pub fn run() -> Result<(), RoleError> {
     let mut role = CurrentRole::new();
     let period_ns = 1_000_000_000 / u64::from(schedule.base_hz);
     let settings = p.config.realtime.current.clone();
-    p.run_cycles(
-        "current-loop",
-        &settings,
-        period_ns,
-        &sensors,
-        |s, timers| {
-            let sp = setpoint.at(s.header.tick, timers)?;
-            ports::publish_stamped(&out, role.step(s, sp.as_ref()))?;
-            Ok(())
-        },
-    )
+    p.run_cycles("current-loop", &settings, period_ns, &sensors, |s, io| {
+        let sp = setpoint.at(s.header.tick, io)?;
+        ports::publish_stamped(&out, role.step(s, sp.as_ref()))?;
+        Ok(())
+    })
 }

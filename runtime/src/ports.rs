@@ -38,7 +38,7 @@ pub fn valid_stack_id(id: &str) -> bool {
 /// The iceoryx2 resource prefix of a stack: its shared-memory and lock files start with it,
 /// which isolates stacks from each other and lets the supervisor remove exactly its own.
 pub fn resource_prefix(stack_id: &str) -> String {
-    format!("fjstack_{stack_id}_")
+    format!("{}{stack_id}_", services::RESOURCE_PREFIX)
 }
 
 /// The iceoryx2 configuration of a stack.
@@ -60,9 +60,6 @@ pub struct Stack {
     node: Node<ipc::Service>,
     id: String,
 }
-
-/// Subscriber queue depth: holds the samples still in transit under the lockstep schedule.
-const BUFFER: usize = 4;
 
 impl Stack {
     /// Joins stack `id` as node `name`. Signals are left to the caller.
@@ -132,11 +129,11 @@ impl Stack {
         self.node
             .service_builder(&self.service_name(service)?)
             .publish_subscribe::<T>()
-            .max_publishers(2)
-            .max_subscribers(8)
-            .max_nodes(16)
-            .history_size(1)
-            .subscriber_max_buffer_size(BUFFER)
+            .max_publishers(services::MAX_PUBLISHERS)
+            .max_subscribers(services::MAX_SUBSCRIBERS)
+            .max_nodes(services::MAX_NODES)
+            .history_size(services::HISTORY_SIZE)
+            .subscriber_max_buffer_size(services::SUBSCRIBER_MAX_BUFFER_SIZE)
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err(format!("service {service}"))(&e))
@@ -186,10 +183,10 @@ impl Stack {
         self.node
             .service_builder(&self.service_name(service)?)
             .event()
-            .event_id_max_value(7)
-            .max_notifiers(8)
-            .max_listeners(4)
-            .max_nodes(16)
+            .event_id_max_value(services::EVENT_ID_MAX_VALUE)
+            .max_notifiers(services::MAX_NOTIFIERS)
+            .max_listeners(services::MAX_LISTENERS)
+            .max_nodes(services::MAX_NODES)
             .open_or_create()
             .map_err(|e| err(format!("event {service}"))(&e))
     }

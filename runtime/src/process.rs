@@ -6,6 +6,7 @@ use crate::rt;
 use crate::stats::Timers;
 use clap::{Parser, ValueEnum};
 use fjstack_contract::messages::hist;
+use fjstack_contract::messages::Validate;
 use fjstack_contract::messages::{
     services, Control, ControlCommand, Header, RoleId, RoleStats, SampleRef,
 };
@@ -197,6 +198,36 @@ pub fn done_id(role: RoleId) -> usize {
     role as usize
 }
 
+/// What a cycle's inputs report besides their values: latency histograms and refused
+/// samples.
+pub struct Inputs<'a> {
+    /// Latency histograms.
+    pub timers: &'a mut Timers,
+    /// Samples refused so far (the role's `rejected_inputs`).
+    pub rejected: &'a mut u64,
+    role: &'a str,
+}
+
+impl Inputs<'_> {
+    /// Whether `sample` of `service` may be used; a refused one is counted, and the first
+    /// refusal of the process is reported on stderr (a fault path, not the hot path).
+    pub fn accept(&mut self, service: &str, sample: &impl Validate) -> bool {
+        match sample.check() {
+            Ok(()) => true,
+            Err(why) => {
+                *self.rejected += 1;
+                if *self.rejected == 1 {
+                    eprintln!(
+                        "{}: refused a {service} sample ({why}); holding the last valid one",
+                        self.role
+                    );
+                }
+                false
+            }
+        }
+    }
+}
+
 impl RoleProcess {
     /// Runs the role's cycles until the supervisor says stop: in lockstep, one cycle each time
     /// the plant wakes this role; in real time, one cycle per period on this role's timer.
@@ -209,7 +240,7 @@ impl RoleProcess {
         sensors: &Sub<fjstack_contract::messages::SensorSample>,
         mut cycle: impl FnMut(
             &fjstack_contract::messages::SensorSample,
-            &mut Timers,
+            &mut Inputs,
         ) -> Result<(), RoleError>,
     ) -> Result<(), RoleError> {
         match self.args.clock {
@@ -222,9 +253,16 @@ impl RoleProcess {
                 loop {
                     let woken = ports::wait_events(&tick, Duration::from_millis(20))?;
                     if woken != 0 {
+                        let mut io = Inputs {
+                            timers: &mut self.timers,
+                            rejected: &mut self.stats.rejected_inputs,
+                            role: name,
+                        };
                         if let Some(s) = ports::latest(sensors)? {
-                            cycle(&s, &mut self.timers)?;
-                            self.stats.cycles += 1;
+                            if io.accept("sensors", &s) {
+                                cycle(&s, &mut io)?;
+                                self.stats.cycles += 1;
+                            }
                         }
                         ports::notify(&done, done_id(self.role))?;
                     }
@@ -253,15 +291,22 @@ impl RoleProcess {
                     self.timers.wake(wake.deadline_ns, wake.woke_ns);
                     // Zero-order hold: the newest sample, or the previous one if none arrived
                     // since the last wake; the law steps every period either way.
+                    let mut io = Inputs {
+                        timers: &mut self.timers,
+                        rejected: &mut self.stats.rejected_inputs,
+                        role: name,
+                    };
                     if let Some(s) = ports::latest(sensors)? {
                         let taken = crate::clock::monotonic_ns();
-                        self.timers
+                        io.timers
                             .record(hist::HOP_SENSORS, taken.saturating_sub(s.header.stamp_ns));
-                        held = Some(s);
+                        if io.accept("sensors", &s) {
+                            held = Some(s);
+                        }
                     }
                     if let Some(s) = held {
-                        cycle(&s, &mut self.timers)?;
-                        self.timers
+                        cycle(&s, &mut io)?;
+                        io.timers
                             .record(hist::COMPUTE, crate::clock::monotonic_ns() - wake.woke_ns);
                     }
                     self.stats.cycles += 1;
@@ -316,6 +361,7 @@ pub fn exit_code(name: &str, r: Result<(), RoleError>) -> std::process::ExitCode
 /// output computed at tick j by a producer of period p is used from tick j + p on); in real
 /// time it is simply the newest sample received.
 pub struct Upstream<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static> {
+    service: &'static str,
     sub: Sub<T>,
     mailbox: crate::Mailbox<T>,
     period: u64,
@@ -329,11 +375,13 @@ where
         + std::fmt::Debug
         + iceoryx2::prelude::ZeroCopySend
         + fjstack_contract::messages::WithHeader
+        + Validate
         + 'static,
 {
     /// Subscribes to `service`, produced by a role of period `period` base ticks.
-    pub fn new(p: &RoleProcess, service: &str, period: u64) -> Result<Self, RoleError> {
+    pub fn new(p: &RoleProcess, service: &'static str, period: u64) -> Result<Self, RoleError> {
         Ok(Self {
+            service,
             sub: p.stack.subscriber::<T>(service)?,
             mailbox: crate::Mailbox::new(),
             period,
@@ -343,16 +391,22 @@ where
     }
 
     /// The input to use at base tick `k`; in real time each new sample's hop latency goes
-    /// into `timers`.
+    /// into `io`'s timers. A sample that fails its check is not used (the previous one holds)
+    /// and is counted.
     #[inline]
-    pub fn at(&mut self, k: u64, timers: &mut Timers) -> Result<Option<T>, RoleError> {
-        let (mailbox, newest, period, lockstep) = (
+    pub fn at(&mut self, k: u64, io: &mut Inputs) -> Result<Option<T>, RoleError> {
+        let (mailbox, newest, period, lockstep, service) = (
             &mut self.mailbox,
             &mut self.newest,
             self.period,
             self.lockstep,
+            self.service,
         );
         ports::drain(&self.sub, |m| {
+            if !io.accept(service, m) {
+                return;
+            }
+            let timers = &mut *io.timers;
             if lockstep {
                 mailbox.post(m.header().tick, period, *m);
             } else {

@@ -32,18 +32,12 @@ pub fn run() -> Result<(), RoleError> {
     } else {
         p.config.realtime.current.clone()
     };
-    p.run_cycles(
-        "torque-loop",
-        &settings,
-        period_ns,
-        &sensors,
-        |s, timers| {
-            let sp = setpoint.at(s.header.tick, timers)?;
-            match role.step(s, sp.as_ref()) {
-                TorqueOutput::Current(c) => ports::publish_stamped(&to_current, c)?,
-                TorqueOutput::Switch(c) => ports::publish_stamped(&to_plant, c)?,
-            }
-            Ok(())
-        },
-    )
+    p.run_cycles("torque-loop", &settings, period_ns, &sensors, |s, io| {
+        let sp = setpoint.at(s.header.tick, io)?;
+        match role.step(s, sp.as_ref()) {
+            TorqueOutput::Current(c) => ports::publish_stamped(&to_current, c)?,
+            TorqueOutput::Switch(c) => ports::publish_stamped(&to_plant, c)?,
+        }
+        Ok(())
+    })
 }
