@@ -622,3 +622,26 @@ mod tests {
         assert!(matches!(e, ConfigError::Syntax { .. }), "{e}");
     }
 }
+
+#[cfg(test)]
+mod preset_files {
+    use super::*;
+
+    /// config/default.toml and config/paper.toml are the presets written out in full.
+    #[test]
+    fn shipped_files_are_the_presets() {
+        for (text, profile) in [
+            (include_str!("../../config/default.toml"), Profile::Default),
+            (include_str!("../../config/paper.toml"), Profile::Paper),
+        ] {
+            let c = Config::from_toml(text, profile.name(), None).unwrap();
+            assert_eq!(c, Config::preset(profile), "config/{}.toml", profile.name());
+            assert_eq!(
+                text.lines().filter(|l| l.contains('=')).count(),
+                c.to_toml().lines().filter(|l| l.contains('=')).count(),
+                "config/{}.toml leaves keys out",
+                profile.name()
+            );
+        }
+    }
+}

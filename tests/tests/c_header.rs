@@ -315,3 +315,25 @@ fn header_layout_equals_rust_layout() {
     assert_eq!(c_layout("cc", "c", &fields), expected, "C layout");
     assert_eq!(c_layout("c++", "cpp", &fields), expected, "C++ layout");
 }
+
+#[test]
+fn contract_page_documents_every_field() {
+    let header = std::fs::read_to_string(header_path()).expect("contract/include/fjstack.h");
+    let page =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/CONTRACT.md"))
+            .expect("docs/CONTRACT.md");
+    for (t, fields) in header_fields(&header) {
+        // A payload's own section if it has one, else the page.
+        let section = page
+            .split_once(&format!("### `{t}`"))
+            .map_or(page.as_str(), |(_, rest)| {
+                rest.split("\n### ").next().unwrap_or(rest)
+            });
+        for f in fields {
+            assert!(
+                section.contains(&format!("`{f}`")),
+                "docs/CONTRACT.md does not document {t}.{f}"
+            );
+        }
+    }
+}
