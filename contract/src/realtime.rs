@@ -81,15 +81,17 @@ impl Default for RealtimeParams {
             // Phase alignment (the way EtherCAT masters shift the sync point), staggered so
             // that no two loops of CPU 0 are due at once: the plant samples at 0 (and every
             // 50 us), the innermost loop wakes 10 us later on the fresh sample, the position
-            // loop at 20 us and the torque loop at 30 us, just after the position loop's output
-            // is due; the innermost loop's next wake (60 us) takes the torque loop's output.
-            // Measured against waking all three together at 10 us (4-s runs, SME and ERF): the
-            // innermost loop's wake lateness p50 falls from ~10 us to 0.1 us (it no longer
-            // waits behind the higher-priority loops), fewer watchdog trips, equal tracking; the
-            // position-to-actuation latency rises from ~35 to ~62 us p50.
+            // loop at 20 us, the torque loop at 40 us once the position loop's output is out
+            // (about 32 us), and the innermost loop's next wake (60 us) takes the torque
+            // loop's output. Measured (4-s SME runs): against waking all three together at
+            // 10 us the innermost loop's wake lateness p50 falls from ~10 us to 0.1 us, with
+            // fewer watchdog trips and equal tracking, for a position-to-actuation latency of
+            // ~62 us p50 instead of ~35 us; the torque loop at 40 us instead of 30 us halves
+            // its lateness p99 (11-12 us against 20 us) and the position loop's compute time
+            // (its 30-us neighbour's timer interrupt no longer lands inside it).
             plant: role(WaitStrategy::Spin, 0, 1, 0.0),
             position: role(WaitStrategy::Sleep, 76, 0, 20.0),
-            torque: role(WaitStrategy::Sleep, 75, 0, 30.0),
+            torque: role(WaitStrategy::Sleep, 75, 0, 40.0),
             current: RoleRealtime {
                 margin_us: 40.0,
                 ..role(WaitStrategy::Hybrid, 70, 0, 10.0)

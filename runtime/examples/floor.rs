@@ -13,6 +13,7 @@ fn main() {
         specs.push(("position".into(), rt.position.clone(), 1_000_000));
     }
     for (n, h) in fjstack_runtime::floor::wakers(&specs, Duration::from_secs(1)) {
+        let h = h.summary();
         println!(
             "{n}: p50 {} p99 {} max {} count {}",
             h.p50, h.p99, h.max, h.count

@@ -4,7 +4,6 @@
 
 use crate::stats::LatencyHist;
 use crate::{monotonic_ns, Periodic};
-use fjstack_contract::messages::HistSummary;
 use fjstack_contract::realtime::RoleRealtime;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -15,7 +14,7 @@ use std::time::Duration;
 pub fn wakers(
     specs: &[(String, RoleRealtime, u64)],
     duration: Duration,
-) -> Vec<(String, HistSummary)> {
+) -> Vec<(String, LatencyHist)> {
     let start = monotonic_ns() + 20_000_000;
     let end = start + duration.as_nanos() as u64;
     std::thread::scope(|s| {
@@ -35,7 +34,7 @@ pub fn wakers(
                             break;
                         }
                     }
-                    (name.clone(), h.summary())
+                    (name.clone(), h)
                 })
             })
             .collect();
@@ -48,7 +47,7 @@ pub fn wakers(
 
 /// One-way cross-core handoff through a shared atomic (ns): two threads pinned to `cpus`
 /// bounce a counter `trips` times; each round trip counts as two one-way hops of half its time.
-pub fn atomic_handoff(cpus: (usize, usize), trips: u64) -> HistSummary {
+pub fn atomic_handoff(cpus: (usize, usize), trips: u64) -> LatencyHist {
     let flag = Arc::new(AtomicU64::new(0));
     let other = Arc::clone(&flag);
     let pong = std::thread::spawn(move || {
@@ -78,5 +77,5 @@ pub fn atomic_handoff(cpus: (usize, usize), trips: u64) -> HistSummary {
         .expect("ping thread")
     });
     pong.join().expect("pong thread");
-    h.summary()
+    h
 }

@@ -46,6 +46,11 @@ impl LatencyHist {
         }
     }
 
+    /// Adds `other`'s values (the same bounds: never fails).
+    pub fn add(&mut self, other: &LatencyHist) {
+        self.h.add(&other.h).expect("histograms with equal bounds");
+    }
+
     /// The underlying histogram (for interval logs).
     pub fn histogram(&self) -> &Histogram<u64> {
         &self.h

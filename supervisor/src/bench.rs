@@ -175,16 +175,17 @@ pub fn run(id: &str) -> anyhow::Result<Bench> {
         iceoryx2_poll_hop_ns: ns(poll?),
         iceoryx2_event_hop_ns: ns(event?),
         uds_poll_hop_ns: ns(uds_poll()?),
-        atomic_hop_ns: ns(floor::atomic_handoff((0, 1), TRIPS)),
+        atomic_hop_ns: ns(floor::atomic_handoff((0, 1), TRIPS).summary()),
     })
 }
 
-/// The floor of a configuration's roles: bare wakers with each role's real-time settings.
+/// The floor of a configuration's roles: bare wakers with each role's real-time settings,
+/// all running at once.
 pub fn waker_floor(
     config: &Config,
     uses_current_loop: bool,
     duration: Duration,
-) -> BTreeMap<String, Hist> {
+) -> BTreeMap<String, LatencyHist> {
     let rt = &config.realtime;
     let period = |hz: u32| 1_000_000_000 / u64::from(hz);
     let mut specs = vec![
@@ -213,10 +214,21 @@ pub fn waker_floor(
             period(config.rates.switching),
         ));
     }
-    floor::wakers(&specs, duration)
-        .into_iter()
-        .map(|(n, h)| (n, h.into()))
-        .collect()
+    floor::wakers(&specs, duration).into_iter().collect()
+}
+
+/// The report's view of a floor: waker lateness in us, the handoff in ns.
+pub fn floor_report(
+    wakers: &BTreeMap<String, LatencyHist>,
+    handoff: &LatencyHist,
+) -> crate::report::Floor {
+    crate::report::Floor {
+        waker_lateness_us: wakers
+            .iter()
+            .map(|(n, h)| (n.clone(), h.summary().into()))
+            .collect(),
+        handoff_ns: ns(handoff.summary()),
+    }
 }
 
 /// Runs `bench` and writes `report.json` into `out`; returns the human summary.
@@ -225,7 +237,10 @@ pub fn execute(config: &Config, out: &std::path::Path) -> anyhow::Result<String>
     use std::fmt::Write;
     let id = format!("bench{}", std::process::id());
     let bench = run(&id)?;
-    let wakers = waker_floor(config, true, Duration::from_secs(1));
+    let wakers: BTreeMap<String, Hist> = waker_floor(config, true, Duration::from_secs(1))
+        .into_iter()
+        .map(|(n, h)| (n, h.summary().into()))
+        .collect();
     let handoff = bench.atomic_hop_ns;
     let report = serde_json::json!({
         "schema": crate::report::SCHEMA,

@@ -103,7 +103,7 @@ pub struct Timing {
     pub watchdog_trips: u64,
     /// Phase offsets of the roles' deadlines (us).
     pub phase_us: std::collections::BTreeMap<String, f64>,
-    /// The machine's floor measured just before the stack started.
+    /// The machine's floor, measured for 0.5 s before the stack started and 0.5 s after it ended.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub floor: Option<Floor>,
     /// The stack id the run used.

@@ -134,15 +134,20 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
     let _dma = (plan.clock == ClockKind::Realtime && plan.config.realtime.cpu_dma_latency)
         .then(fjstack_runtime::rt::hold_cpu_dma_latency)
         .and_then(Result::ok);
-    // The floor, in the same run: bare wakers with the roles' settings, then the handoff.
-    let floor = (plan.clock == ClockKind::Realtime).then(|| crate::report::Floor {
-        waker_lateness_us: crate::bench::waker_floor(
-            &plan.config,
-            plan.controller.uses_current_loop(),
-            Duration::from_millis(500),
-        ),
-        handoff_ns: crate::bench::ns(fjstack_runtime::floor::atomic_handoff((0, 1), 10_000)),
-    });
+    // The floor, in the same run: bare wakers with the roles' settings, then the handoff;
+    // half before the stack starts and half after it ends, merged, so that it samples the
+    // host's noise around the run rather than in one window.
+    let measure_floor = || {
+        (
+            crate::bench::waker_floor(
+                &plan.config,
+                plan.controller.uses_current_loop(),
+                Duration::from_millis(500),
+            ),
+            fjstack_runtime::floor::atomic_handoff((0, 1), 5_000),
+        )
+    };
+    let floor_before = (plan.clock == ClockKind::Realtime).then(measure_floor);
     let started = Instant::now();
     let result = StackRun {
         id: &plan.stack_id,
@@ -156,6 +161,18 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
     }
     .run()?;
     let wall = started.elapsed().as_secs_f64();
+    let floor = floor_before.map(|(mut wakers, mut handoff)| {
+        if result.ending == Ending::Completed {
+            let (w, h) = measure_floor();
+            for (name, after) in &w {
+                if let Some(before) = wakers.get_mut(name) {
+                    before.add(after);
+                }
+            }
+            handoff.add(&h);
+        }
+        crate::bench::floor_report(&wakers, &handoff)
+    });
     if !result.leftover_files.is_empty() {
         eprintln!(
             "warning: iceoryx2 files of stack {} remain: {:?}",
