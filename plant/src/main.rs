@@ -1,5 +1,6 @@
 //! The plant process: the emulated robot, motors and inverters (see `run.rs`).
 
+mod live;
 mod run;
 
 fn main() -> std::process::ExitCode {

@@ -9,6 +9,7 @@
 //! Either way it records the tracking figures and the telemetry of the run, and writes them
 //! into its output directory when the run ends.
 
+use crate::live::LivePlant;
 use fjstack_contract::messages::hist;
 use fjstack_contract::messages::{
     services, ControlCommand, RoleId, SensorSample, SwitchCommand, TorqueSetpoint,
@@ -18,7 +19,6 @@ use fjstack_plant::{telemetry, Plant, PlantRole, Recorder};
 use fjstack_position_loop::Circle;
 use fjstack_runtime::ports::{self, Pub, Sub};
 use fjstack_runtime::process::{done_id, ClockKind, RoleError, RoleProcess};
-use fjstack_runtime::stats::Timers;
 use fjstack_runtime::{monotonic_ns, Periodic, Schedule};
 use std::path::Path;
 use std::time::Duration;
@@ -114,7 +114,7 @@ fn lockstep(
         }
         plant.command(&cmd);
         p.stats.cycles += 1;
-        p.stats.rejected_inputs = plant.rejected();
+        note_refusals(&mut p.stats.rejected_inputs, plant.rejected());
         if !recorder.on_tick(&s, &cmd, circle.angles_at(s.t)) {
             break;
         }
@@ -123,99 +123,19 @@ fn lockstep(
     Ok(())
 }
 
+/// Updates the count of refused commands, reporting the first on stderr (a fault path).
+fn note_refusals(count: &mut u64, now: u64) {
+    if *count == 0 && now > 0 {
+        eprintln!("plant: refused a switch command (protocol or leg value): every switch opened");
+    }
+    *count = now;
+}
+
 fn stop_requested(p: &RoleProcess) -> Result<bool, RoleError> {
     Ok(matches!(
         p.poll_control()?,
         Some((ControlCommand::Stop | ControlCommand::SafeState, _))
     ))
-}
-
-/// The plant on wall-clock time: integrates to the present, takes commands the moment it
-/// sees them, and models the drive's watchdog inside the integration, so a stall of the plant
-/// process itself (a host stall, RT throttling) is emulated as the drive would live it.
-struct LivePlant {
-    plant: PlantRole,
-    h_max: f64,
-    watchdog_ns: u64,
-    last_ns: u64,
-    last_cmd_ns: u64,
-    last_seq: u64,
-    tripped: bool,
-    trips: u64,
-    in_force: SwitchCommand,
-    last_origin_ns: u64,
-    last_input_ns: u64,
-    /// A command seen while spinning and its arrival (ns), applied at the next tick: the
-    /// emulation acts at the arrival instant, but the integration up to it is not done in the
-    /// spin, where it would make the plant late for its own deadline.
-    pending: Option<(SwitchCommand, u64)>,
-}
-
-impl LivePlant {
-    /// Integrates up to `now` with the switch states in force, tripping the watchdog at the
-    /// instant it would have fired.
-    fn integrate_to(&mut self, now: u64) {
-        if now <= self.last_ns {
-            return;
-        }
-        // The watchdog arms with the first command: before it the inverters are open anyway.
-        let armed = self.last_seq != 0;
-        if armed
-            && self.watchdog_ns > 0
-            && !self.tripped
-            && now > self.last_cmd_ns + self.watchdog_ns
-        {
-            let trip_at = (self.last_cmd_ns + self.watchdog_ns).max(self.last_ns);
-            self.plant
-                .advance_by((trip_at - self.last_ns) as f64 * 1e-9, self.h_max);
-            self.plant.open_all();
-            self.in_force.legs = [[0; 3]; 2];
-            self.tripped = true;
-            self.trips += 1;
-            self.last_ns = trip_at;
-        }
-        self.plant
-            .advance_by((now - self.last_ns) as f64 * 1e-9, self.h_max);
-        self.last_ns = now;
-    }
-
-    /// Notes a fresh command's arrival (applied by [`Self::apply_pending`]). Records the command's hop and the cascade latency at actuation: the age of the sample
-    /// behind the torque setpoint, and of the sample the innermost loop used.
-    fn arrive(&mut self, c: SwitchCommand, timers: &mut Timers) {
-        let seen = self.pending.map_or(self.last_seq, |(p, _)| p.header.seq);
-        if c.header.seq == seen {
-            return;
-        }
-        let now = monotonic_ns();
-        timers.record(hist::HOP_UPSTREAM, now.saturating_sub(c.header.stamp_ns));
-        // The first actuation behind each new sample: how long a new measurement takes to
-        // reach the inverter through the cascade.
-        let (origin, input) = (c.header.origin.stamp_ns, c.header.input.stamp_ns);
-        if origin > 0 && origin != self.last_origin_ns {
-            timers.record(hist::CASCADE_POSITION, now.saturating_sub(origin));
-            self.last_origin_ns = origin;
-        }
-        if input > 0 && input != self.last_input_ns {
-            timers.record(hist::CASCADE_INNER, now.saturating_sub(input));
-            self.last_input_ns = input;
-        }
-        // Two commands within one plant period (rare): the older one is applied now.
-        self.apply_pending();
-        self.pending = Some((c, now));
-    }
-
-    /// Applies the pending command at its arrival instant, integrating up to it first.
-    fn apply_pending(&mut self) {
-        let Some((c, at)) = self.pending.take() else {
-            return;
-        };
-        self.integrate_to(at);
-        self.last_seq = c.header.seq;
-        self.plant.command(&c);
-        self.in_force = c;
-        self.last_cmd_ns = at;
-        self.tripped = false;
-    }
 }
 
 fn realtime(
@@ -240,33 +160,12 @@ fn realtime(
         rt.plant.wait,
         (rt.plant.margin_us * 1e3) as u64,
     );
-    let mut live = LivePlant {
-        plant: plant.clone(),
-        h_max: 1.0 / (f64::from(config.rates.switching) * f64::from(config.sim.rk4_substeps)),
-        watchdog_ns: u64::from(rt.watchdog_periods) * switching_ns,
-        last_ns: go.epoch_ns,
-        last_cmd_ns: go.epoch_ns,
-        last_seq: 0,
-        tripped: false,
-        trips: 0,
-        last_origin_ns: 0,
-        last_input_ns: 0,
-        pending: None,
-        in_force: SwitchCommand {
-            header: fjstack_contract::messages::Header::new(
-                RoleId::Plant,
-                0,
-                0,
-                Default::default(),
-                Default::default(),
-            ),
-            legs: [[0; 3]; 2],
-            _pad: [0; 2],
-            tau_d_in: [0.0; 2],
-            tau_ref: [0.0; 2],
-            i_q_ref: [0.0; 2],
-        },
-    };
+    let mut live = LivePlant::new(
+        plant.clone(),
+        go.epoch_ns,
+        1.0 / (f64::from(config.rates.switching) * f64::from(config.sim.rk4_substeps)),
+        u64::from(rt.watchdog_periods) * switching_ns,
+    );
     let stats_every = (1_000_000_000 / period_ns).max(1);
     // One cycle per sensor period of the run: the deadlines 0 .. duration x rate.
     let periods = (config.sim.duration * f64::from(rt.sensor_rate)).round() as u64;
@@ -285,6 +184,7 @@ fn realtime(
             // The run ends at the deadline of index `periods`; count only the deadlines before
             // it that a late last cycle passed.
             p.stats.skipped += periods.saturating_sub(wake.n - wake.skipped);
+            live.apply_pending();
             break;
         }
         p.stats.skipped += wake.skipped;
@@ -302,7 +202,7 @@ fn realtime(
         ports::drain(&ports.setpoints, |sp| recorder.on_setpoint(sp))?;
         p.stats.cycles += 1;
         p.stats.watchdog_trips = live.trips;
-        p.stats.rejected_inputs = live.plant.rejected();
+        note_refusals(&mut p.stats.rejected_inputs, live.plant.rejected());
         if !recorder.on_tick(&s, &live.in_force, circle.angles_at(t)) {
             break;
         }

@@ -164,18 +164,23 @@ impl RoleProcess {
     /// returns `None` if told to stop first.
     pub fn wait_for_run(&mut self) -> Result<Option<Control>, RoleError> {
         self.send_stats(false)?;
-        // A supervisor that never says go (it died before PR_SET_PDEATHSIG took hold) must
-        // not leave this role waiting forever.
-        for _ in 0..60_000 {
+        // As long as the supervisor lives (an external role may wait for others to attach);
+        // one that died, or never was, must not leave this role waiting forever.
+        let mut n = 0u64;
+        loop {
             match self.poll_control()? {
                 Some((ControlCommand::Run, c)) => return Ok(Some(c)),
                 Some(_) => return Ok(None),
                 None => std::thread::sleep(Duration::from_millis(1)),
             }
+            n += 1;
+            if n.is_multiple_of(100) && !self.stack.node_alive("supervisor")? {
+                return Err(RoleError::Protocol(format!(
+                    "no supervisor in stack {}",
+                    self.args.stack_id
+                )));
+            }
         }
-        Err(RoleError::Protocol(
-            "no run command from the supervisor within 60 s".into(),
-        ))
     }
 
     /// Publishes the statistics (with the CPU time so far).
@@ -259,10 +264,16 @@ impl RoleProcess {
                             role: name,
                         };
                         if let Some(s) = ports::latest(sensors)? {
-                            if io.accept("sensors", &s) {
-                                cycle(&s, &mut io)?;
-                                self.stats.cycles += 1;
+                            // In simulated time a cycle belongs to this tick's sample: there
+                            // is no older one to hold.
+                            if let Err(why) = s.check() {
+                                return Err(RoleError::Protocol(format!(
+                                    "refused the sensor sample of tick {}: {why}",
+                                    s.header.tick
+                                )));
                             }
+                            cycle(&s, &mut io)?;
+                            self.stats.cycles += 1;
                         }
                         ports::notify(&done, done_id(self.role))?;
                     }

@@ -176,10 +176,16 @@ impl StackRun<'_> {
         }
         // Every child is reaped: whatever a killed role left is stale now.
         let _ = stack.node().try_cleanup_dead_nodes();
+        // An external role that ignored the stop still uses the stack's files: leave them.
+        let still_attached = running
+            .iter()
+            .any(|r| r.child.is_none() && r.exited.is_none());
         drop(subs);
         drop(control);
         drop(stack);
-        ports::remove_stack_files(self.id);
+        if !still_attached {
+            ports::remove_stack_files(self.id);
+        }
         result.leftover_files = ports::stack_files(self.id);
         Ok(result)
     }
@@ -233,8 +239,11 @@ impl StackRun<'_> {
         dir: &Path,
         args: &[String],
     ) -> anyhow::Result<()> {
+        // Written whole, then renamed: whoever polls for the file never reads half of it.
         let file = self.plant_out.join(format!("{}.args", spec.name));
-        std::fs::write(&file, args.join("\n") + "\n")
+        let tmp = file.with_extension("args.tmp");
+        std::fs::write(&tmp, args.join("\n") + "\n")
+            .and_then(|()| std::fs::rename(&tmp, &file))
             .map_err(|e| anyhow::anyhow!("writing {}: {e}", file.display()))?;
         eprintln!(
             "supervisor: waiting up to {:.0} s for external {} to attach; start it with\n  {} {}\n(the arguments, one per line: {})",
@@ -303,7 +312,9 @@ impl StackRun<'_> {
             }
             if node_checked.elapsed() >= NODE_CHECK {
                 node_checked = Instant::now();
-                if let Some(e) = check_external(stack, running, begun) {
+                // A role publishes its final statistics before its node goes: take them first.
+                collect(stats);
+                if let Some(e) = check_external(stack, running, stats, begun) {
                     return e;
                 }
             }
@@ -341,16 +352,22 @@ fn send(control: &Pub<Control>, cmd: ControlCommand, epoch_ns: u64, duration_s: 
     let _ = ports::publish(control, c);
 }
 
-/// An external role whose node is gone failed; an external plant whose node is gone after
-/// its final statistics completed the run (its process cannot be reaped by us).
-fn check_external(stack: &Stack, running: &mut [Running], start: Instant) -> Option<Ending> {
+/// An external role whose node is gone failed, unless it is the plant and its final
+/// statistics arrived: then the run completed (an external process cannot be reaped by us).
+fn check_external(
+    stack: &Stack,
+    running: &mut [Running],
+    stats: &BTreeMap<String, RoleStats>,
+    start: Instant,
+) -> Option<Ending> {
     for r in running
         .iter_mut()
         .filter(|r| r.child.is_none() && r.exited.is_none())
     {
         if !stack.node_alive(r.spec.name).unwrap_or(true) {
             r.exited = Some(ExitStatus::default());
-            return Some(if r.spec.role == RoleId::Plant {
+            let finished = stats.get(r.spec.name).is_some_and(|s| s.last == 1);
+            return Some(if r.spec.role == RoleId::Plant && finished {
                 Ending::Completed
             } else {
                 Ending::RoleFailed {
@@ -420,9 +437,10 @@ fn stop_all(stack: &Stack, control: &Pub<Control>, running: &mut [Running], cmd:
     }
     for r in running.iter().filter(|r| r.exited.is_none()) {
         match &r.child {
-            // SAFETY: kill with a pid of our own, unreaped child.
+            // The child leads its own process group: a wrapper command's children go too.
+            // SAFETY: kill with the group of our own, unreaped child.
             Some(c) => unsafe {
-                libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
+                libc::kill(-(c.id() as libc::pid_t), libc::SIGTERM);
             },
             None => eprintln!(
                 "warning: external {} did not stop; it is not ours to kill",
@@ -435,6 +453,8 @@ fn stop_all(stack: &Stack, control: &Pub<Control>, running: &mut [Running], cmd:
     }
     for r in running.iter_mut().filter(|r| r.exited.is_none()) {
         if let Some(c) = r.child.as_mut() {
+            // SAFETY: as above.
+            unsafe { libc::kill(-(c.id() as libc::pid_t), libc::SIGKILL) };
             let _ = c.kill();
             r.exited = c.wait().ok();
         }

@@ -10,9 +10,35 @@ use std::time::{Duration, Instant};
 
 const CASE: &str = "sme-k10000";
 
-/// A short lockstep run of the SME with `extra` options; returns the supervisor's child.
-fn start_run(out: &str, id: &str, extra: &[&str]) -> Child {
-    Command::new(bin("supervisor"))
+/// A process that is killed and reaped if the test fails before it ends.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if self.0.try_wait().ok().flatten().is_none() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+/// The supervisor of a run and its stderr, read by a thread so that it never blocks.
+struct Run {
+    sup: Proc,
+    stderr: std::thread::JoinHandle<String>,
+}
+
+impl Run {
+    /// Waits for the supervisor (bounded); returns its exit status and stderr.
+    fn finish(mut self, limit: Duration) -> (std::process::ExitStatus, String) {
+        let status = wait_bounded(&mut self.sup.0, limit);
+        (status, self.stderr.join().expect("stderr reader"))
+    }
+}
+
+/// A lockstep run of the SME for `duration` s with `extra` options.
+fn start_run(out: &str, id: &str, duration: &str, extra: &[&str]) -> Run {
+    let mut child = Command::new(bin("supervisor"))
         .args([
             "run",
             "--clock",
@@ -20,7 +46,7 @@ fn start_run(out: &str, id: &str, extra: &[&str]) -> Child {
             "--controller",
             "sme",
             "--duration",
-            "0.3",
+            duration,
             "--out",
             out,
             "--stack-id",
@@ -30,7 +56,46 @@ fn start_run(out: &str, id: &str, extra: &[&str]) -> Child {
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("supervisor starts")
+        .expect("supervisor starts");
+    let mut pipe = child.stderr.take().expect("piped stderr");
+    let stderr = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = std::io::Read::read_to_string(&mut pipe, &mut s);
+        s
+    });
+    Run {
+        sup: Proc(child),
+        stderr,
+    }
+}
+
+/// Waits for the supervisor to write the arguments of external `role` and starts the
+/// built-in binary with them, as a user would.
+fn attach(run: &mut Run, case_dir: &Path, role: &str, id: &str) -> Proc {
+    let args_file = case_dir.join(format!("{role}.args"));
+    let t = Instant::now();
+    while !args_file.exists() {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "no {}",
+            args_file.display()
+        );
+        assert!(
+            run.sup.0.try_wait().unwrap().is_none(),
+            "supervisor exited early"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let text = std::fs::read_to_string(&args_file).unwrap();
+    let args: Vec<&str> = text.lines().collect();
+    assert!(args.contains(&id), "{args:?}");
+    Proc(
+        Command::new(bin(role))
+            .args(&args)
+            .stdin(Stdio::null())
+            .spawn()
+            .expect("external role starts"),
+    )
 }
 
 /// Waits for `child` up to `limit`, killing it if it hangs.
@@ -80,34 +145,18 @@ fn external_and_configured_roles_speak_the_contract() {
 
     // An outside process attaches as the current loop with the arguments the supervisor wrote.
     let id = stack_id("swap-ext");
-    let out = dir.arg("ext");
-    let mut sup = start_run(&out, &id, &["--external", "current-loop"]);
-    let args_file = dir.path().join("ext").join(CASE).join("current-loop.args");
-    let t = Instant::now();
-    while !args_file.exists() {
-        assert!(
-            t.elapsed() < Duration::from_secs(30),
-            "no {}",
-            args_file.display()
-        );
-        assert!(sup.try_wait().unwrap().is_none(), "supervisor exited early");
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let text = std::fs::read_to_string(&args_file).unwrap();
-    let args: Vec<&str> = text.lines().collect();
-    assert!(args.contains(&id.as_str()), "{args:?}");
-    let mut role = Command::new(bin("current-loop"))
-        .args(&args)
-        .stdin(Stdio::null())
-        .spawn()
-        .expect("external current loop starts");
-    let status = wait_bounded(&mut sup, Duration::from_secs(120));
-    let mut err = String::new();
-    std::io::Read::read_to_string(sup.stderr.as_mut().unwrap(), &mut err).unwrap();
+    let mut run = start_run(&dir.arg("ext"), &id, "0.3", &["--external", "current-loop"]);
+    let mut role = attach(
+        &mut run,
+        &dir.path().join("ext").join(CASE),
+        "current-loop",
+        &id,
+    );
+    let (status, err) = run.finish(Duration::from_secs(120));
     assert!(status.success(), "{err}");
     assert!(err.contains("external current-loop"), "{err}");
     assert!(
-        wait_bounded(&mut role, Duration::from_secs(10)).success(),
+        wait_bounded(&mut role.0, Duration::from_secs(10)).success(),
         "the external role did not stop cleanly"
     );
     assert!(
@@ -126,9 +175,9 @@ fn external_and_configured_roles_speak_the_contract() {
     .unwrap();
     let id = stack_id("swap-cmd");
     let cfg_arg = cfg.display().to_string();
-    let mut sup = start_run(&dir.arg("cmd"), &id, &["--config", &cfg_arg]);
-    let status = wait_bounded(&mut sup, Duration::from_secs(120));
-    assert!(status.success(), "configured command run failed");
+    let (status, err) = start_run(&dir.arg("cmd"), &id, "0.3", &["--config", &cfg_arg])
+        .finish(Duration::from_secs(120));
+    assert!(status.success(), "configured command run failed: {err}");
     assert!(
         telemetry(&dir.path().join("cmd")) == expected,
         "the configured torque loop changed the telemetry"
@@ -142,12 +191,33 @@ fn external_and_configured_roles_speak_the_contract() {
     )
     .unwrap();
     let id = stack_id("swap-bad");
-    let mut sup = start_run(&dir.arg("bad"), &id, &["--config", &cfg_arg]);
-    let status = wait_bounded(&mut sup, Duration::from_secs(60));
-    let mut err = String::new();
-    std::io::Read::read_to_string(sup.stderr.as_mut().unwrap(), &mut err).unwrap();
+    let (status, err) = start_run(&dir.arg("bad"), &id, "0.3", &["--config", &cfg_arg])
+        .finish(Duration::from_secs(60));
     assert!(!status.success());
     assert!(err.contains("/nonexistent/drive-bridge"), "{err}");
+    assert_clean(&id);
+}
+
+/// An external role that dies mid-run fails the run like a child would: exit code 3, the
+/// role named, nothing left behind.
+#[test]
+fn external_role_that_dies_fails_the_run() {
+    let dir = Scratch::new("swap-dies");
+    let id = stack_id("swap-dies");
+    let mut run = start_run(&dir.arg("out"), &id, "4", &["--external", "current-loop"]);
+    let mut role = attach(
+        &mut run,
+        &dir.path().join("out").join(CASE),
+        "current-loop",
+        &id,
+    );
+    // A 4-s lockstep run takes longer than this on any machine.
+    std::thread::sleep(Duration::from_millis(300));
+    role.0.kill().expect("kill the external role");
+    let _ = role.0.wait();
+    let (status, err) = run.finish(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(3), "{err}");
+    assert!(err.contains("current-loop"), "{err}");
     assert_clean(&id);
 }
 

@@ -1,0 +1,142 @@
+//! The plant on wall-clock time: it integrates to the present, takes each command at the
+//! instant it arrives, and models the drive's watchdog inside the integration, so that a
+//! stall of the plant process itself (a host stall, RT throttling) is emulated as the drive
+//! would live it.
+
+use fjstack_contract::messages::{hist, Header, RoleId, SwitchCommand};
+use fjstack_plant::PlantRole;
+use fjstack_runtime::monotonic_ns;
+use fjstack_runtime::stats::Timers;
+
+/// Commands that can wait for the next tick: with the paper profile (40 kHz switching, 20 kHz
+/// sensor rate) two arrive per plant period.
+const PENDING: usize = 4;
+
+/// The emulated drive and robot between two sensor deadlines.
+pub struct LivePlant {
+    /// The plant and its switch states in force.
+    pub plant: PlantRole,
+    /// Longest RK4 step (s).
+    h_max: f64,
+    /// Watchdog timeout (ns); 0 = off.
+    watchdog_ns: u64,
+    /// Time the state is at (ns, CLOCK_MONOTONIC).
+    pub last_ns: u64,
+    last_cmd_ns: u64,
+    last_seq: u64,
+    tripped: bool,
+    /// Watchdog trips so far.
+    pub trips: u64,
+    /// The command in force (its legs opened by a trip), for the recorder.
+    pub in_force: SwitchCommand,
+    last_origin_ns: u64,
+    last_input_ns: u64,
+    /// Commands seen while spinning, with their arrival (ns), applied in order at the next
+    /// tick: the emulation acts at each arrival instant, but the integration up to it is not
+    /// done in the spin, where it would make the plant late for its own deadline.
+    pending: [(SwitchCommand, u64); PENDING],
+    n_pending: usize,
+}
+
+impl LivePlant {
+    /// `plant` at `start_ns`, integrated in steps of at most `h_max` s, with the watchdog
+    /// opening every switch `watchdog_ns` after the last command.
+    pub fn new(plant: PlantRole, start_ns: u64, h_max: f64, watchdog_ns: u64) -> Self {
+        let open = SwitchCommand {
+            header: Header::new(RoleId::Plant, 0, 0, Default::default(), Default::default()),
+            legs: [[0; 3]; 2],
+            _pad: [0; 2],
+            tau_d_in: [0.0; 2],
+            tau_ref: [0.0; 2],
+            i_q_ref: [0.0; 2],
+        };
+        Self {
+            plant,
+            h_max,
+            watchdog_ns,
+            last_ns: start_ns,
+            last_cmd_ns: start_ns,
+            last_seq: 0,
+            tripped: false,
+            trips: 0,
+            in_force: open,
+            last_origin_ns: 0,
+            last_input_ns: 0,
+            pending: [(open, 0); PENDING],
+            n_pending: 0,
+        }
+    }
+
+    /// Integrates up to `now` with the switch states in force, tripping the watchdog at the
+    /// instant it would have fired.
+    pub fn integrate_to(&mut self, now: u64) {
+        if now <= self.last_ns {
+            return;
+        }
+        // The watchdog arms with the first command: before it the inverters are open anyway.
+        let armed = self.last_seq != 0;
+        if armed
+            && self.watchdog_ns > 0
+            && !self.tripped
+            && now > self.last_cmd_ns + self.watchdog_ns
+        {
+            let trip_at = (self.last_cmd_ns + self.watchdog_ns).max(self.last_ns);
+            self.plant
+                .advance_by((trip_at - self.last_ns) as f64 * 1e-9, self.h_max);
+            self.plant.open_all();
+            self.in_force.legs = [[0; 3]; 2];
+            self.tripped = true;
+            self.trips += 1;
+            self.last_ns = trip_at;
+        }
+        self.plant
+            .advance_by((now - self.last_ns) as f64 * 1e-9, self.h_max);
+        self.last_ns = now;
+    }
+
+    /// Notes a fresh command's arrival (applied by [`Self::apply_pending`]). Records the
+    /// command's hop and the cascade latency at actuation: the age of the sample behind the
+    /// torque setpoint, and of the sample the innermost loop used.
+    pub fn arrive(&mut self, c: SwitchCommand, timers: &mut Timers) {
+        let seen = match self.n_pending {
+            0 => self.last_seq,
+            n => self.pending[n - 1].0.header.seq,
+        };
+        if c.header.seq == seen {
+            return;
+        }
+        let now = monotonic_ns();
+        timers.record(hist::HOP_UPSTREAM, now.saturating_sub(c.header.stamp_ns));
+        // The first actuation behind each new sample: how long a new measurement takes to
+        // reach the inverter through the cascade.
+        let (origin, input) = (c.header.origin.stamp_ns, c.header.input.stamp_ns);
+        if origin > 0 && origin != self.last_origin_ns {
+            timers.record(hist::CASCADE_POSITION, now.saturating_sub(origin));
+            self.last_origin_ns = origin;
+        }
+        if input > 0 && input != self.last_input_ns {
+            timers.record(hist::CASCADE_INNER, now.saturating_sub(input));
+            self.last_input_ns = input;
+        }
+        if self.n_pending == PENDING {
+            // More commands than a period should see: catch up now rather than drop one.
+            self.apply_pending();
+        }
+        self.pending[self.n_pending] = (c, now);
+        self.n_pending += 1;
+    }
+
+    /// Applies the pending commands in order, each at its arrival instant.
+    pub fn apply_pending(&mut self) {
+        for i in 0..self.n_pending {
+            let (c, at) = self.pending[i];
+            self.integrate_to(at);
+            self.last_seq = c.header.seq;
+            self.plant.command(&c);
+            self.in_force = c;
+            self.last_cmd_ns = at;
+            self.tripped = false;
+        }
+        self.n_pending = 0;
+    }
+}
