@@ -231,6 +231,9 @@ fn write_outputs(out: &Path, recorder: Recorder) -> Result<(), RoleError> {
     let (tracking, rows) = recorder.finish();
     let tele = out.join("telemetry.csv");
     std::fs::write(&tele, telemetry::to_csv(&rows)).map_err(io(&tele))?;
+    let mcap = out.join("telemetry.mcap");
+    let bytes = telemetry::to_mcap(&rows).map_err(|e| io(&mcap)(std::io::Error::other(e)))?;
+    std::fs::write(&mcap, bytes).map_err(io(&mcap))?;
     let tr = out.join("tracking.json");
     let json = serde_json::to_string_pretty(&tracking).expect("tracking serialises");
     std::fs::write(&tr, json).map_err(io(&tr))?;

@@ -88,6 +88,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
     for f in [
         "tracking.json",
         "telemetry.csv",
+        "telemetry.mcap",
         "plant.hlog",
         "position-loop.hlog",
         "torque-loop.hlog",

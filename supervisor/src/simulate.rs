@@ -91,6 +91,9 @@ pub fn write_case(
     let tele = format!("{dir}/telemetry.csv");
     std::fs::write(out.join(&tele), telemetry::to_csv(&run.telemetry))
         .with_context(|| format!("writing {tele}"))?;
+    let mcap = format!("{dir}/telemetry.mcap");
+    std::fs::write(out.join(&mcap), telemetry::to_mcap(&run.telemetry)?)
+        .with_context(|| format!("writing {mcap}"))?;
     let title = format!(
         "{} k = {k} Nm/rad ({} profile)",
         ctrl.name().to_uppercase(),

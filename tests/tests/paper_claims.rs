@@ -140,6 +140,14 @@ fn default_profile_passes_a1_to_a5_a7_a8() {
             "{rows} rows in {}",
             tele.display()
         );
+        // The MCAP recording next to it holds the same rows.
+        let mcap = std::fs::read(tele.with_extension("mcap")).unwrap();
+        assert!(mcap.starts_with(b"\x89MCAP0\r\n"), "MCAP magic");
+        assert!(
+            mcap.len() > rows * 400,
+            "{} bytes for {rows} rows",
+            mcap.len()
+        );
         for p in c["plots"].as_array().unwrap() {
             let svg =
                 std::fs::read_to_string(dir.path().join("out").join(p.as_str().unwrap())).unwrap();

@@ -53,6 +53,10 @@ fn lockstep_equals_offline() {
                 a == b,
                 "{ctrl} {k}: lockstep telemetry differs from offline"
             );
+            let mcap = format!("{ctrl}-k{k}/telemetry.mcap");
+            let a = std::fs::read(dir.path().join("sim").join(&mcap)).unwrap();
+            let b = std::fs::read(dir.path().join(format!("ls-{ctrl}-{k}")).join(&mcap)).unwrap();
+            assert!(a == b, "{ctrl} {k}: lockstep MCAP differs from offline");
             let r = read_json(&dir.path().join(format!("ls-{ctrl}-{k}/report.json")));
             assert_eq!(r["clock"], "lockstep");
             fjstack_tests::assert_valid_report(&r);
