@@ -44,6 +44,30 @@ pub fn apply(s: &RoleRealtime, mlockall: bool) -> Vec<String> {
     refused
 }
 
+/// Keeps the calling thread (and the processes it starts later, which inherit the mask) off
+/// `cpu`, on every other online CPU: the supervisor stays away from the plant's spinning
+/// core, where its wake-ups would preempt the plant. Err if no other CPU is allowed.
+pub fn keep_off_cpu(cpu: usize) -> Result<(), String> {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; the CPU_* helpers stay in bounds for
+    // CPU numbers below CPU_SETSIZE, and sched_{get,set}affinity take its size.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Err(std::io::Error::last_os_error().to_string());
+        }
+        if cpu < libc::CPU_SETSIZE as usize {
+            libc::CPU_CLR(cpu, &mut set);
+        }
+        if libc::CPU_COUNT(&set) == 0 {
+            return Err(format!("no CPU other than {cpu} is allowed"));
+        }
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return Err(std::io::Error::last_os_error().to_string());
+        }
+    }
+    Ok(())
+}
+
 /// Makes the kernel send SIGKILL to this process when its parent dies, so that no role
 /// outlives its supervisor.
 pub fn die_with_parent() {

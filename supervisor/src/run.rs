@@ -149,6 +149,14 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         )
     };
     let floor_before = (plan.clock == ClockKind::Realtime).then(measure_floor);
+    // The supervisor's own wake-ups (monitoring every 5 ms) must not land on the plant's
+    // spinning CPU; the roles it starts inherit the mask and then pin themselves.
+    let plant_cpu = plan.config.realtime.plant.cpu;
+    if plan.clock == ClockKind::Realtime && plant_cpu >= 0 {
+        if let Err(e) = fjstack_runtime::rt::keep_off_cpu(plant_cpu as usize) {
+            eprintln!("supervisor: cannot keep off the plant's CPU {plant_cpu}: {e}");
+        }
+    }
     let started = Instant::now();
     let result = StackRun {
         id: &plan.stack_id,
