@@ -154,19 +154,24 @@ pub fn from_csv(text: &str) -> Result<Vec<TelemetryRow>, String> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn header_matches_fields_and_values_round_trip() {
-        let r = TelemetryRow {
-            t: 0.1,
-            q_d: [1.0 / 3.0, 2.0],
-            q: [1e-300, -0.0],
+    /// A row with time `t`, reference `q_d` and link angles `q`; the rest fixed.
+    fn row(t: f64, q_d: [f64; 2], q: [f64; 2]) -> TelemetryRow {
+        TelemetryRow {
+            t,
+            q_d,
+            q,
             tau: [1.5, 2.5],
             tau_d: [3.0, 4.0],
             tau_ref: [5.0, 6.0],
             i_q: [7.0, 8.0],
             i_q_ref: [9.0, 10.0],
             i_d: [11.0, 12.0],
-        };
+        }
+    }
+
+    #[test]
+    fn header_matches_fields_and_values_round_trip() {
+        let r = row(0.1, [1.0 / 3.0, 2.0], [1e-300, -0.0]);
         let csv = to_csv(&[r]);
         let mut lines = csv.lines();
         let n = lines.next().unwrap().split(',').count();
@@ -185,17 +190,7 @@ mod tests {
 
     #[test]
     fn mcap_holds_one_json_message_per_row() {
-        let row = |t: f64| TelemetryRow {
-            t,
-            q_d: [t, 2.0],
-            q: [0.5, f64::NAN],
-            tau: [1.5, 2.5],
-            tau_d: [3.0, 4.0],
-            tau_ref: [5.0, 6.0],
-            i_q: [7.0, 8.0],
-            i_q_ref: [9.0, 10.0],
-            i_d: [11.0, 12.0],
-        };
+        let row = |t: f64| row(t, [t, 2.0], [0.5, f64::NAN]);
         let rows = [row(0.0), row(5e-4), row(1e-3)];
         let bytes = to_mcap(&rows).unwrap();
         assert_eq!(to_mcap(&rows).unwrap(), bytes, "deterministic");
