@@ -31,6 +31,39 @@ pub fn supervisor(args: &[&str]) -> Output {
         .expect("supervisor starts")
 }
 
+/// Polls `ready` every 10 ms; panics naming `what` if it is not true within `limit` (a guard
+/// against hangs, not a timing check).
+pub fn wait_until(what: &str, limit: std::time::Duration, mut ready: impl FnMut() -> bool) {
+    let deadline = std::time::Instant::now() + limit;
+    while !ready() {
+        if std::time::Instant::now() > deadline {
+            panic!("gave up after {limit:?} waiting for {what}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+/// Waits for `child` up to `limit` (a hang guard), killing it if it does not finish.
+pub fn wait_child(
+    child: &mut std::process::Child,
+    limit: std::time::Duration,
+) -> std::process::ExitStatus {
+    let mut status = None;
+    let id = child.id();
+    let finished = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        wait_until(&format!("process {id} to finish"), limit, || {
+            status = child.try_wait().expect("wait");
+            status.is_some()
+        })
+    }));
+    if let Err(e) = finished {
+        let _ = child.kill();
+        let _ = child.wait();
+        std::panic::resume_unwind(e);
+    }
+    status.expect("finished")
+}
+
 /// A scratch directory under the system temp dir, removed on drop.
 pub struct Scratch(PathBuf);
 

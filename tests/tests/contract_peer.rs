@@ -8,9 +8,9 @@ use fjstack_contract::messages::{
     SwitchCommand,
 };
 use fjstack_runtime::ports::{self, Stack};
-use fjstack_tests::{assert_clean, bin, read_json, stack_id, Scratch};
+use fjstack_tests::{assert_clean, bin, read_json, stack_id, wait_child, wait_until, Scratch};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn stats(seq: u64, cycles: u64, last: bool) -> RoleStats {
     RoleStats {
@@ -51,16 +51,15 @@ fn peer(id: &str) -> (u64, u64) {
     let command = |c: &Control| ControlCommand::from_wire(c.command);
     // 1. Announce. 2. Wait for run.
     ports::publish(&stats_pub, stats(1, 0, false)).unwrap();
-    let t = Instant::now();
-    loop {
-        match ports::latest(&control).unwrap().and_then(|c| command(&c)) {
-            Some(ControlCommand::Run) => break,
+    wait_until(
+        "the run command",
+        Duration::from_secs(30),
+        || match ports::latest(&control).unwrap().and_then(|c| command(&c)) {
+            Some(ControlCommand::Run) => true,
             Some(other) => panic!("told {other:?} before run"),
-            None => {}
-        }
-        assert!(t.elapsed() < Duration::from_secs(30), "no run command");
-        std::thread::sleep(Duration::from_millis(1));
-    }
+            None => false,
+        },
+    );
     // 3. One cycle per tick event: this tick's sample in, a switch command for it out.
     let (mut cycles, mut corrupt) = (0u64, 0u64);
     loop {
@@ -116,23 +115,9 @@ fn a_peer_written_from_the_contract_runs_and_its_corrupt_commands_are_refused() 
         .expect("supervisor starts");
     // The supervisor is up once it has written the external role's arguments.
     let args = dir.path().join("out/sme-k10000/current-loop.args");
-    let t = Instant::now();
-    while !args.exists() {
-        assert!(t.elapsed() < Duration::from_secs(30), "supervisor not up");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_until("the supervisor", Duration::from_secs(30), || args.exists());
     let (cycles, corrupt) = peer(&id);
-    let t = Instant::now();
-    let status = loop {
-        if let Some(s) = sup.try_wait().unwrap() {
-            break s;
-        }
-        if t.elapsed() > Duration::from_secs(60) {
-            let _ = sup.kill();
-            panic!("supervisor did not finish");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    let status = wait_child(&mut sup, Duration::from_secs(60));
     assert!(status.success(), "supervisor exit {status}");
     // 0.2 s at 20 kHz: one command per base tick.
     assert_eq!(cycles, 4000);

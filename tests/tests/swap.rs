@@ -3,10 +3,10 @@
 //! (`[command] <role> = [...]`). In lockstep the swapped-in process must give byte-identical
 //! telemetry: it speaks the same contract.
 
-use fjstack_tests::{assert_clean, bin, stack_id, supervisor, Scratch};
+use fjstack_tests::{assert_clean, bin, stack_id, supervisor, wait_child, wait_until, Scratch};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const CASE: &str = "sme-k10000";
 
@@ -31,7 +31,7 @@ struct Run {
 impl Run {
     /// Waits for the supervisor (bounded); returns its exit status and stderr.
     fn finish(mut self, limit: Duration) -> (std::process::ExitStatus, String) {
-        let status = wait_bounded(&mut self.sup.0, limit);
+        let status = wait_child(&mut self.sup.0, limit);
         (status, self.stderr.join().expect("stderr reader"))
     }
 }
@@ -73,19 +73,17 @@ fn start_run(out: &str, id: &str, duration: &str, extra: &[&str]) -> Run {
 /// built-in binary with them, as a user would.
 fn attach(run: &mut Run, case_dir: &Path, role: &str, id: &str) -> Proc {
     let args_file = case_dir.join(format!("{role}.args"));
-    let t = Instant::now();
-    while !args_file.exists() {
-        assert!(
-            t.elapsed() < Duration::from_secs(30),
-            "no {}",
-            args_file.display()
-        );
-        assert!(
-            run.sup.0.try_wait().unwrap().is_none(),
-            "supervisor exited early"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_until(
+        &format!("{}", args_file.display()),
+        Duration::from_secs(30),
+        || {
+            assert!(
+                run.sup.0.try_wait().unwrap().is_none(),
+                "supervisor exited early"
+            );
+            args_file.exists()
+        },
+    );
     let text = std::fs::read_to_string(&args_file).unwrap();
     let args: Vec<&str> = text.lines().collect();
     assert!(args.contains(&id), "{args:?}");
@@ -96,21 +94,6 @@ fn attach(run: &mut Run, case_dir: &Path, role: &str, id: &str) -> Proc {
             .spawn()
             .expect("external role starts"),
     )
-}
-
-/// Waits for `child` up to `limit`, killing it if it hangs.
-fn wait_bounded(child: &mut Child, limit: Duration) -> std::process::ExitStatus {
-    let t = Instant::now();
-    loop {
-        if let Some(s) = child.try_wait().expect("wait") {
-            return s;
-        }
-        if t.elapsed() > limit {
-            let _ = child.kill();
-            panic!("process {} did not finish in {limit:?}", child.id());
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
 }
 
 fn telemetry(out: &Path) -> Vec<u8> {
@@ -156,7 +139,7 @@ fn external_and_configured_roles_speak_the_contract() {
     assert!(status.success(), "{err}");
     assert!(err.contains("external current-loop"), "{err}");
     assert!(
-        wait_bounded(&mut role.0, Duration::from_secs(10)).success(),
+        wait_child(&mut role.0, Duration::from_secs(10)).success(),
         "the external role did not stop cleanly"
     );
     assert!(
