@@ -102,22 +102,27 @@ fn telemetry(out: &Path) -> Vec<u8> {
 
 /// The reference: the same run with every role built in.
 fn reference(dir: &Scratch) -> Vec<u8> {
-    let id = stack_id("swap-ref");
-    let o = supervisor(&[
-        "run",
-        "--clock",
-        "lockstep",
-        "--controller",
-        "sme",
-        "--duration",
-        "0.3",
-        "--out",
-        &dir.arg("ref"),
-        "--stack-id",
-        &id,
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (status, err) = start_run(&dir.arg("ref"), &stack_id("swap-ref"), "0.3", &[])
+        .finish(Duration::from_secs(120));
+    assert!(status.success(), "{err}");
     telemetry(&dir.path().join("ref"))
+}
+
+/// A run of `duration` s into `dir/sub` whose current loop is an outside process, attached.
+fn run_with_external_current_loop(
+    dir: &Scratch,
+    sub: &str,
+    id: &str,
+    duration: &str,
+) -> (Run, Proc) {
+    let mut run = start_run(&dir.arg(sub), id, duration, &["--external", "current-loop"]);
+    let role = attach(
+        &mut run,
+        &dir.path().join(sub).join(CASE),
+        "current-loop",
+        id,
+    );
+    (run, role)
 }
 
 #[test]
@@ -128,13 +133,7 @@ fn external_and_configured_roles_speak_the_contract() {
 
     // An outside process attaches as the current loop with the arguments the supervisor wrote.
     let id = stack_id("swap-ext");
-    let mut run = start_run(&dir.arg("ext"), &id, "0.3", &["--external", "current-loop"]);
-    let mut role = attach(
-        &mut run,
-        &dir.path().join("ext").join(CASE),
-        "current-loop",
-        &id,
-    );
+    let (run, mut role) = run_with_external_current_loop(&dir, "ext", &id, "0.3");
     let (status, err) = run.finish(Duration::from_secs(120));
     assert!(status.success(), "{err}");
     assert!(err.contains("external current-loop"), "{err}");
@@ -187,13 +186,7 @@ fn external_and_configured_roles_speak_the_contract() {
 fn external_role_that_dies_fails_the_run() {
     let dir = Scratch::new("swap-dies");
     let id = stack_id("swap-dies");
-    let mut run = start_run(&dir.arg("out"), &id, "4", &["--external", "current-loop"]);
-    let mut role = attach(
-        &mut run,
-        &dir.path().join("out").join(CASE),
-        "current-loop",
-        &id,
-    );
+    let (run, mut role) = run_with_external_current_loop(&dir, "out", &id, "4");
     // A 4-s lockstep run takes longer than this on any machine.
     std::thread::sleep(Duration::from_millis(300));
     role.0.kill().expect("kill the external role");
