@@ -1,4 +1,4 @@
-/* fjstack wire types, protocol version 1. Generated from contract/src/messages.rs by cbindgen
+/* fjstack wire types, protocol version 2. Generated from contract/src/messages.rs by cbindgen
    (tests/tests/c_header.rs); do not edit. Units and semantics: docs/CONTRACT.md. */
 #ifndef FJSTACK_H
 #define FJSTACK_H
@@ -8,7 +8,7 @@
 /**
  * Version of the payload layouts below; a consumer ignores any other.
  */
-#define fjstack_PROTOCOL_VERSION 1
+#define fjstack_PROTOCOL_VERSION 2
 
 /**
  * Actual wake - scheduled deadline.
@@ -50,6 +50,31 @@
  * Number of slots.
  */
 #define fjstack_HIST_COUNT 7
+
+/**
+ * The role ended normally (also after an injected `exit` fault).
+ */
+#define fjstack_OK 0
+
+/**
+ * Any other failure (the role prints why on stderr).
+ */
+#define fjstack_FAILURE 1
+
+/**
+ * The role refused its inputs (in lockstep a refused sensor sample ends it): EX_DATAERR.
+ */
+#define fjstack_REFUSED_INPUT 65
+
+/**
+ * The supervisor stopped sending control samples: EX_UNAVAILABLE.
+ */
+#define fjstack_SUPERVISOR_LOST 69
+
+/**
+ * The configuration or the command line was refused: EX_CONFIG.
+ */
+#define fjstack_CONFIG 78
 
 /**
  * Samples a late subscriber receives on connecting.
@@ -432,13 +457,23 @@ typedef struct {
    */
   uint64_t watchdog_trips;
   /**
+   * CLOCK_MONOTONIC when a fault injected into this role (`--fault`) took effect (ns); 0
+   * if none did.
+   */
+  uint64_t fault_ns;
+  /**
+   * Plant only: CLOCK_MONOTONIC when it opened every switch on the supervisor's
+   * safe-state command (ns); 0 if it was not told to.
+   */
+  uint64_t safe_state_ns;
+  /**
    * 1 in the final sample of a role.
    */
   uint32_t last;
   /**
-   * Explicit padding, zero.
+   * Why the role ended, an [`EndReason`] as u32 (0 while it runs).
    */
-  uint32_t _pad;
+  uint32_t end;
   /**
    * Latency histograms (ns), by the slots of [`hist`]; empty slots have count 0.
    */
@@ -462,6 +497,6 @@ typedef struct {
 #define fjstack_TYPE_NAME_CURRENT_SETPOINT "fjstack::CurrentSetpoint.v1"
 #define fjstack_TYPE_NAME_SWITCH_COMMAND "fjstack::SwitchCommand.v1"
 #define fjstack_TYPE_NAME_CONTROL "fjstack::Control.v1"
-#define fjstack_TYPE_NAME_ROLE_STATS "fjstack::RoleStats.v1"
+#define fjstack_TYPE_NAME_ROLE_STATS "fjstack::RoleStats.v2"
 
 #endif /* FJSTACK_H */

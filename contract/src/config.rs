@@ -185,6 +185,8 @@ pub struct Config {
     pub sim: SimParams,
     /// Real-time settings (the `realtime` clock).
     pub realtime: crate::realtime::RealtimeParams,
+    /// Liveness bounds and the supervisor's monitor.
+    pub supervision: crate::supervision::SupervisionParams,
     /// Command lines that replace the built-in role binaries in `supervisor run`.
     pub command: Commands,
 }
@@ -249,6 +251,7 @@ impl Config {
                 lockstep_cpu: 0,
             },
             realtime: crate::realtime::RealtimeParams::default(),
+            supervision: crate::supervision::SupervisionParams::default(),
             command: Commands::default(),
         };
         match profile {
@@ -461,6 +464,35 @@ impl Config {
             0,
             1_000_000,
         );
+        let sv = &self.supervision;
+        c.range("supervision.poll-ms", sv.poll_ms, 0.1, 1000.0);
+        c.range(
+            "supervision.hang-ms",
+            sv.hang_ms,
+            2.0 * sv.poll_ms,
+            600_000.0,
+        );
+        c.range(
+            "supervision.lockstep-stall-ms",
+            sv.lockstep_stall_ms,
+            2.0 * sv.poll_ms,
+            3_600_000.0,
+        );
+        c.range("supervision.heartbeat-ms", sv.heartbeat_ms, 1.0, 60_000.0);
+        c.range(
+            "supervision.supervisor-timeout-ms",
+            sv.supervisor_timeout_ms,
+            2.0 * sv.heartbeat_ms,
+            3_600_000.0,
+        );
+        c.int("supervision.priority", u32::from(sv.priority), 0, 99);
+        if sv.cpu < -1 || sv.cpu > 1023 {
+            c.fail(
+                "supervision.cpu",
+                sv.cpu,
+                "-1 (every CPU but the plant's) or a CPU number".into(),
+            );
+        }
         for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
             if let Some(cmd) = self.command.for_role(role) {
                 if cmd[0].trim().is_empty() {

@@ -7,7 +7,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Version of the payload layouts below; a consumer ignores any other.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Which role produced a payload.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -251,7 +251,7 @@ pub mod hist {
 /// A role's statistics, sent periodically and once at the end.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fjstack::RoleStats.v1")]
+#[type_name("fjstack::RoleStats.v2")]
 pub struct RoleStats {
     /// Common header.
     pub header: Header,
@@ -267,12 +267,90 @@ pub struct RoleStats {
     pub cpu_ns: u64,
     /// Plant only: inverter watchdog trips.
     pub watchdog_trips: u64,
+    /// CLOCK_MONOTONIC when a fault injected into this role (`--fault`) took effect (ns); 0
+    /// if none did.
+    pub fault_ns: u64,
+    /// Plant only: CLOCK_MONOTONIC when it opened every switch on the supervisor's
+    /// safe-state command (ns); 0 if it was not told to.
+    pub safe_state_ns: u64,
     /// 1 in the final sample of a role.
     pub last: u32,
-    /// Explicit padding, zero.
-    pub _pad: u32,
+    /// Why the role ended, an [`EndReason`] as u32 (0 while it runs).
+    pub end: u32,
     /// Latency histograms (ns), by the slots of [`hist`]; empty slots have count 0.
     pub hists: [HistSummary; hist::COUNT],
+}
+
+impl RoleStats {
+    /// The first statistics of `role`: all counters zero.
+    pub fn new(role: RoleId) -> Self {
+        Self {
+            header: Header::new(role, 0, 0, SampleRef::default(), SampleRef::default()),
+            cycles: 0,
+            skipped: 0,
+            deadline_misses: 0,
+            rejected_inputs: 0,
+            cpu_ns: 0,
+            watchdog_trips: 0,
+            fault_ns: 0,
+            safe_state_ns: 0,
+            last: 0,
+            end: EndReason::Running as u32,
+            hists: Default::default(),
+        }
+    }
+}
+
+/// Why a role ended, in its final [`RoleStats`] (on the wire as u32).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum EndReason {
+    /// Still running (every sample but the final one).
+    Running = 0,
+    /// Plant: ran the whole duration. Loops: stopped on the supervisor's command.
+    Finished = 1,
+    /// Plant: the run left the divergence limit and ended early.
+    Diverged = 2,
+    /// Plant: stopped on the supervisor's command before the end of the run.
+    Stopped = 3,
+    /// Told to go to the safe state (the plant opened every switch).
+    SafeState = 4,
+    /// Left mid-run on an injected `exit` fault.
+    InjectedExit = 5,
+    /// No control sample from the supervisor for `supervision.supervisor-timeout-ms`: it is
+    /// gone or frozen, and the role went to its safe state on its own.
+    SupervisorLost = 6,
+}
+
+impl EndReason {
+    /// Decodes the wire value.
+    pub fn from_wire(v: u32) -> Option<Self> {
+        Some(match v {
+            0 => Self::Running,
+            1 => Self::Finished,
+            2 => Self::Diverged,
+            3 => Self::Stopped,
+            4 => Self::SafeState,
+            5 => Self::InjectedExit,
+            6 => Self::SupervisorLost,
+            _ => return None,
+        })
+    }
+}
+
+/// Exit codes of a role process (sysexits.h where one fits); the supervisor names the cause
+/// from them.
+pub mod exit {
+    /// The role ended normally (also after an injected `exit` fault).
+    pub const OK: u8 = 0;
+    /// Any other failure (the role prints why on stderr).
+    pub const FAILURE: u8 = 1;
+    /// The role refused its inputs (in lockstep a refused sensor sample ends it): EX_DATAERR.
+    pub const REFUSED_INPUT: u8 = 65;
+    /// The supervisor stopped sending control samples: EX_UNAVAILABLE.
+    pub const SUPERVISOR_LOST: u8 = 69;
+    /// The configuration or the command line was refused: EX_CONFIG.
+    pub const CONFIG: u8 = 78;
 }
 
 /// Service names of a stack: `fjstack/<stack-id>/<service>`.
@@ -458,8 +536,8 @@ mod tests {
     fn consumers_refuse_bad_payloads() {
         assert_eq!(setpoint().check(), Ok(()));
         let mut s = setpoint();
-        s.header.protocol = 2;
-        assert_eq!(s.check(), Err(Reject::Protocol(2)));
+        s.header.protocol = 1;
+        assert_eq!(s.check(), Err(Reject::Protocol(1)));
         let mut s = setpoint();
         s.tau_d[1] = f64::NAN;
         assert_eq!(s.check(), Err(Reject::NotFinite("tau_d")));

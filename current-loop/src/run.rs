@@ -2,8 +2,8 @@
 
 use fjstack_contract::messages::{services, CurrentSetpoint, RoleId, SensorSample, SwitchCommand};
 use fjstack_current_loop::CurrentRole;
-use fjstack_runtime::ports;
-use fjstack_runtime::process::{RoleError, RoleProcess, Upstream};
+use fjstack_runtime::cycles::Upstream;
+use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::Schedule;
 
 pub fn run() -> Result<(), RoleError> {
@@ -22,7 +22,7 @@ pub fn run() -> Result<(), RoleError> {
     let settings = p.config.realtime.current.clone();
     p.run_cycles("current-loop", &settings, period_ns, &sensors, |s, io| {
         let sp = setpoint.at(s.header.tick, io)?;
-        ports::publish_stamped(&out, role.step(s, sp.as_ref()))?;
+        io.publish(&out, role.step(s, sp.as_ref()))?;
         Ok(())
     })
 }

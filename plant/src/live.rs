@@ -12,6 +12,15 @@ use fjstack_runtime::stats::Timers;
 /// sensor rate) two arrive per plant period.
 const PENDING: usize = 4;
 
+/// Longest stretch of emulated time integrated in one go (ns). A plant process that was
+/// stopped for longer (a SIGSTOP, a debugger) would otherwise spend seconds of CPU catching
+/// up in one cycle; beyond this bound, which is above the host stalls of the development VM
+/// (up to 82 ms), the emulated time is dropped and counted.
+pub const MAX_CATCH_UP_NS: u64 = 250_000_000;
+
+/// Watchdog trips whose instants are kept (the count goes on beyond).
+const TRIP_LOG: usize = 100_000;
+
 /// The emulated drive and robot between two sensor deadlines.
 pub struct LivePlant {
     /// The plant and its switch states in force.
@@ -27,6 +36,10 @@ pub struct LivePlant {
     tripped: bool,
     /// Watchdog trips so far.
     pub trips: u64,
+    /// CLOCK_MONOTONIC instants of the first [`TRIP_LOG`] trips (ns).
+    pub trip_ns: Vec<u64>,
+    /// Emulated time dropped after stalls longer than [`MAX_CATCH_UP_NS`] (ns).
+    pub lost_ns: u64,
     /// The command in force (its legs opened by a trip), for the recorder.
     pub in_force: SwitchCommand,
     last_origin_ns: u64,
@@ -59,6 +72,8 @@ impl LivePlant {
             last_seq: 0,
             tripped: false,
             trips: 0,
+            trip_ns: Vec::with_capacity(TRIP_LOG),
+            lost_ns: 0,
             in_force: open,
             last_origin_ns: 0,
             last_input_ns: 0,
@@ -68,11 +83,12 @@ impl LivePlant {
     }
 
     /// Integrates up to `now` with the switch states in force, tripping the watchdog at the
-    /// instant it would have fired.
+    /// instant it would have fired; at most [`MAX_CATCH_UP_NS`] of emulated time at once.
     pub fn integrate_to(&mut self, now: u64) {
         if now <= self.last_ns {
             return;
         }
+        let reach = now.min(self.last_ns + MAX_CATCH_UP_NS);
         // The watchdog arms with the first command: before it the inverters are open anyway.
         let armed = self.last_seq != 0;
         if armed
@@ -81,17 +97,28 @@ impl LivePlant {
             && now > self.last_cmd_ns + self.watchdog_ns
         {
             let trip_at = (self.last_cmd_ns + self.watchdog_ns).max(self.last_ns);
-            self.plant
-                .advance_by((trip_at - self.last_ns) as f64 * 1e-9, self.h_max);
+            self.advance_to(trip_at.min(reach));
             self.plant.open_all();
             self.in_force.legs = [[0; 3]; 2];
             self.tripped = true;
             self.trips += 1;
-            self.last_ns = trip_at;
+            if self.trip_ns.len() < self.trip_ns.capacity() {
+                self.trip_ns.push(trip_at);
+            }
         }
-        self.plant
-            .advance_by((now - self.last_ns) as f64 * 1e-9, self.h_max);
-        self.last_ns = now;
+        self.advance_to(reach);
+        if reach < now {
+            self.lost_ns += now - reach;
+            self.last_ns = now;
+        }
+    }
+
+    fn advance_to(&mut self, t: u64) {
+        if t > self.last_ns {
+            self.plant
+                .advance_by((t - self.last_ns) as f64 * 1e-9, self.h_max);
+            self.last_ns = t;
+        }
     }
 
     /// Notes a fresh command's arrival (applied by [`Self::apply_pending`]). Records the

@@ -1,6 +1,8 @@
 //! The plant process: the emulated robot, motors and inverters (see `run.rs`).
 
 mod live;
+mod lockstep;
+mod realtime;
 mod run;
 
 fn main() -> std::process::ExitCode {

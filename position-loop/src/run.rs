@@ -2,7 +2,6 @@
 
 use fjstack_contract::messages::{services, RoleId, SensorSample, TorqueSetpoint};
 use fjstack_position_loop::PositionRole;
-use fjstack_runtime::ports::{self};
 use fjstack_runtime::process::{RoleError, RoleProcess};
 
 pub fn run() -> Result<(), RoleError> {
@@ -16,8 +15,8 @@ pub fn run() -> Result<(), RoleError> {
     let mut role = PositionRole::new(&p.config);
     let period_ns = 1_000_000_000 / u64::from(p.config.rates.position);
     let settings = p.config.realtime.position.clone();
-    p.run_cycles("position-loop", &settings, period_ns, &sensors, |s, _| {
-        ports::publish_stamped(&out, role.step(s))?;
+    p.run_cycles("position-loop", &settings, period_ns, &sensors, |s, io| {
+        io.publish(&out, role.step(s))?;
         Ok(())
     })
 }

@@ -3,6 +3,8 @@
 //! setup and the iceoryx2 ports.
 
 pub mod clock;
+pub mod cycles;
+pub mod fault;
 pub mod floor;
 pub mod periodic;
 pub mod ports;

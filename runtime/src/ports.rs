@@ -54,6 +54,8 @@ pub fn iceoryx_config(stack_id: &str) -> Result<Config, PortError> {
 pub type Pub<T> = Publisher<ipc::Service, T, ()>;
 /// Subscriber of `T` on iceoryx2 IPC.
 pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
+/// Listener of an iceoryx2 IPC event service.
+pub type EventListener = Listener<ipc::Service>;
 
 /// One process's view of a stack.
 pub struct Stack {

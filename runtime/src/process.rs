@@ -1,17 +1,19 @@
 //! What every role process shares: its command line, the stack's control and statistics
-//! ports, real-time setup, and waiting for the supervisor's go.
+//! ports, real-time setup, waiting for the supervisor's go, and watching that the supervisor
+//! is still there.
 
+use crate::fault::Faults;
 use crate::ports::{self, PortError, Pub, Stack, Sub};
 use crate::rt;
 use crate::stats::Timers;
 use clap::{Parser, ValueEnum};
-use fjstack_contract::messages::hist;
-use fjstack_contract::messages::Validate;
+use fjstack_contract::fault::FaultSpec;
 use fjstack_contract::messages::{
-    services, Control, ControlCommand, Header, RoleId, RoleStats, SampleRef,
+    exit, services, Control, ControlCommand, EndReason, RoleId, RoleStats,
 };
 use fjstack_contract::realtime::RoleRealtime;
 use fjstack_contract::{Config, Controller};
+use std::cell::Cell;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -53,6 +55,9 @@ pub struct RoleArgs {
     /// Output directory: the plant's telemetry and tracking figures, every role's .hlog.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// A fault to inject into this role (`supervisor run --fault`); repeatable.
+    #[arg(long = "fault", value_name = "KIND@SECONDS[+FOR]")]
+    pub faults: Vec<FaultSpec>,
 }
 
 /// Why a role could not start or had to stop.
@@ -70,9 +75,27 @@ pub enum RoleError {
     /// A peer broke the protocol.
     #[error("protocol: {0}")]
     Protocol(String),
+    /// An input had to be refused and the role cannot go on without it.
+    #[error("refused its input: {0}")]
+    Refused(String),
+    /// The supervisor is gone or frozen.
+    #[error("supervisor lost: {0}")]
+    SupervisorLost(String),
     /// Writing an output failed.
     #[error("{0}: {1}")]
     Io(String, std::io::Error),
+}
+
+impl RoleError {
+    /// The process exit code of this failure ([`exit`]).
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Self::Config(..) | Self::Realtime(_) => exit::CONFIG,
+            Self::Refused(_) => exit::REFUSED_INPUT,
+            Self::SupervisorLost(_) => exit::SUPERVISOR_LOST,
+            Self::Port(_) | Self::Protocol(_) | Self::Io(..) => exit::FAILURE,
+        }
+    }
 }
 
 /// The scaffolding of one role process.
@@ -83,13 +106,19 @@ pub struct RoleProcess {
     pub config: Config,
     /// The stack's ports.
     pub stack: Stack,
-    role: RoleId,
+    pub(crate) role: RoleId,
     control: Sub<Control>,
     stats_pub: Pub<RoleStats>,
     /// Statistics so far; the role updates the counters.
     pub stats: RoleStats,
     /// Latency histograms (real-time clock).
     pub timers: Timers,
+    /// The faults this role injects into itself.
+    pub faults: Faults,
+    /// CLOCK_MONOTONIC of the newest control sample (ns).
+    last_control_ns: Cell<u64>,
+    /// How long the supervisor may stay silent (ns).
+    supervisor_timeout_ns: u64,
 }
 
 impl RoleProcess {
@@ -111,22 +140,16 @@ impl RoleProcess {
         let stack = Stack::join(&args.stack_id, name)?;
         let control = stack.subscriber::<Control>(services::CONTROL)?;
         let stats_pub = stack.publisher::<RoleStats>(&format!("{}/{name}", services::STATS))?;
-        let stats = RoleStats {
-            header: Header::new(role, 0, 0, SampleRef::default(), SampleRef::default()),
-            cycles: 0,
-            skipped: 0,
-            deadline_misses: 0,
-            rejected_inputs: 0,
-            cpu_ns: 0,
-            watchdog_trips: 0,
-            last: 0,
-            _pad: 0,
-            hists: Default::default(),
-        };
         let timers = Timers {
             enabled: config.realtime.stats,
             ..Timers::new()
         };
+        let sv = &config.supervision;
+        let timeout_ms = match args.clock {
+            ClockKind::Realtime => sv.supervisor_timeout_ms,
+            ClockKind::Lockstep => sv.supervisor_timeout_ms.max(sv.lockstep_stall_ms),
+        };
+        let faults = Faults::new(&args.faults);
         Ok(Self {
             args,
             config,
@@ -134,8 +157,11 @@ impl RoleProcess {
             role,
             control,
             stats_pub,
-            stats,
+            stats: RoleStats::new(role),
             timers,
+            faults,
+            last_control_ns: Cell::new(crate::clock::monotonic_ns()),
+            supervisor_timeout_ns: (timeout_ms * 1e6) as u64,
         })
     }
 
@@ -153,11 +179,39 @@ impl RoleProcess {
         Ok(())
     }
 
-    /// The newest control command, if one arrived since the last call.
+    /// The newest control command, if one arrived since the last call; any arrival counts as
+    /// the supervisor's heartbeat.
     #[inline]
     pub fn poll_control(&self) -> Result<Option<(ControlCommand, Control)>, RoleError> {
-        Ok(ports::latest(&self.control)?
-            .and_then(|c| ControlCommand::from_wire(c.command).map(|cmd| (cmd, c))))
+        let Some(c) = ports::latest(&self.control)? else {
+            return Ok(None);
+        };
+        self.last_control_ns.set(crate::clock::monotonic_ns());
+        Ok(ControlCommand::from_wire(c.command).map(|cmd| (cmd, c)))
+    }
+
+    /// Whether the supervisor told this role to stop (or to go to the safe state), polling
+    /// control once.
+    #[inline]
+    pub fn told_to_stop(&self) -> Result<Option<ControlCommand>, RoleError> {
+        Ok(match self.poll_control()? {
+            Some((c @ (ControlCommand::Stop | ControlCommand::SafeState), _)) => Some(c),
+            _ => None,
+        })
+    }
+
+    /// Err if no control sample arrived for the supervisor timeout before `now_ns`: the
+    /// supervisor is gone or frozen, and a role must not run on unsupervised.
+    #[inline]
+    pub fn check_supervisor(&self, now_ns: u64) -> Result<(), RoleError> {
+        let silent = now_ns.saturating_sub(self.last_control_ns.get());
+        if silent > self.supervisor_timeout_ns {
+            return Err(RoleError::SupervisorLost(format!(
+                "no control sample for {:.0} ms",
+                silent as f64 * 1e-6
+            )));
+        }
+        Ok(())
     }
 
     /// Announces readiness (a statistics sample with zero cycles) and waits for `Run`;
@@ -175,7 +229,7 @@ impl RoleProcess {
             }
             n += 1;
             if n.is_multiple_of(100) && !self.stack.node_alive("supervisor")? {
-                return Err(RoleError::Protocol(format!(
+                return Err(RoleError::SupervisorLost(format!(
                     "no supervisor in stack {}",
                     self.args.stack_id
                 )));
@@ -188,6 +242,7 @@ impl RoleProcess {
         self.stats.header.seq += 1;
         self.stats.cpu_ns = crate::clock::process_cpu_ns();
         self.stats.last = u32::from(last);
+        self.stats.fault_ns = self.faults.first_ns;
         // Summaries scan the whole histogram (~1 ms): only in the final statistics, which are
         // sent after the loop; the periodic ones carry the counters.
         if last {
@@ -196,152 +251,10 @@ impl RoleProcess {
         ports::publish(&self.stats_pub, self.stats)?;
         Ok(())
     }
-}
 
-/// Event id of each role on the lockstep `done` event.
-pub fn done_id(role: RoleId) -> usize {
-    role as usize
-}
-
-/// What a cycle's inputs report besides their values: latency histograms and refused
-/// samples.
-pub struct Inputs<'a> {
-    /// Latency histograms.
-    pub timers: &'a mut Timers,
-    /// Samples refused so far (the role's `rejected_inputs`).
-    pub rejected: &'a mut u64,
-    role: &'a str,
-}
-
-impl Inputs<'_> {
-    /// Whether `sample` of `service` may be used; a refused one is counted, and the first
-    /// refusal of the process is reported on stderr (a fault path, not the hot path).
-    pub fn accept(&mut self, service: &str, sample: &impl Validate) -> bool {
-        match sample.check() {
-            Ok(()) => true,
-            Err(why) => {
-                *self.rejected += 1;
-                if *self.rejected == 1 {
-                    eprintln!(
-                        "{}: refused a {service} sample ({why}); holding the last valid one",
-                        self.role
-                    );
-                }
-                false
-            }
-        }
-    }
-}
-
-impl RoleProcess {
-    /// Runs the role's cycles until the supervisor says stop: in lockstep, one cycle each time
-    /// the plant wakes this role; in real time, one cycle per period on this role's timer.
-    /// `cycle` reads the newest sensor sample's inputs, steps the law and publishes.
-    pub fn run_cycles(
-        &mut self,
-        name: &str,
-        rt_settings: &RoleRealtime,
-        period_ns: u64,
-        sensors: &Sub<fjstack_contract::messages::SensorSample>,
-        mut cycle: impl FnMut(
-            &fjstack_contract::messages::SensorSample,
-            &mut Inputs,
-        ) -> Result<(), RoleError>,
-    ) -> Result<(), RoleError> {
-        match self.args.clock {
-            ClockKind::Lockstep => {
-                let tick = self.stack.listener(&format!("{}/{name}", services::TICK))?;
-                let done = self.stack.notifier(services::DONE)?;
-                if self.wait_for_run()?.is_none() {
-                    return Ok(());
-                }
-                loop {
-                    let woken = ports::wait_events(&tick, Duration::from_millis(20))?;
-                    if woken != 0 {
-                        let mut io = Inputs {
-                            timers: &mut self.timers,
-                            rejected: &mut self.stats.rejected_inputs,
-                            role: name,
-                        };
-                        if let Some(s) = ports::latest(sensors)? {
-                            // In simulated time a cycle belongs to this tick's sample: there
-                            // is no older one to hold.
-                            if let Err(why) = s.check() {
-                                return Err(RoleError::Protocol(format!(
-                                    "refused the sensor sample of tick {}: {why}",
-                                    s.header.tick
-                                )));
-                            }
-                            cycle(&s, &mut io)?;
-                            self.stats.cycles += 1;
-                        }
-                        ports::notify(&done, done_id(self.role))?;
-                    }
-                    if matches!(
-                        self.poll_control()?,
-                        Some((ControlCommand::Stop | ControlCommand::SafeState, _))
-                    ) {
-                        break;
-                    }
-                }
-            }
-            ClockKind::Realtime => {
-                self.apply_realtime(rt_settings)?;
-                let Some(go) = self.wait_for_run()? else {
-                    return Ok(());
-                };
-                let phase = (rt_settings.phase_us * 1e3) as u64;
-                let margin = (rt_settings.margin_us * 1e3) as u64;
-                let mut timer =
-                    crate::Periodic::new(go.epoch_ns, phase, period_ns, rt_settings.wait, margin);
-                let stats_every = (1_000_000_000 / period_ns).max(1);
-                let mut held = None;
-                loop {
-                    let wake = timer.wait();
-                    self.stats.skipped += wake.skipped;
-                    self.timers.wake(wake.deadline_ns, wake.woke_ns);
-                    // Zero-order hold: the newest sample, or the previous one if none arrived
-                    // since the last wake; the law steps every period either way.
-                    let mut io = Inputs {
-                        timers: &mut self.timers,
-                        rejected: &mut self.stats.rejected_inputs,
-                        role: name,
-                    };
-                    if let Some(s) = ports::latest(sensors)? {
-                        let taken = crate::clock::monotonic_ns();
-                        io.timers
-                            .record(hist::HOP_SENSORS, taken.saturating_sub(s.header.stamp_ns));
-                        if io.accept("sensors", &s) {
-                            held = Some(s);
-                        }
-                    }
-                    if let Some(s) = held {
-                        cycle(&s, &mut io)?;
-                        io.timers
-                            .record(hist::COMPUTE, crate::clock::monotonic_ns() - wake.woke_ns);
-                    }
-                    self.stats.cycles += 1;
-                    if crate::clock::monotonic_ns() > wake.deadline_ns + period_ns {
-                        self.stats.deadline_misses += 1;
-                    }
-                    if matches!(
-                        self.poll_control()?,
-                        Some((ControlCommand::Stop | ControlCommand::SafeState, _))
-                    ) {
-                        break;
-                    }
-                    if self.stats.cycles.is_multiple_of(stats_every) {
-                        self.send_stats(false)?;
-                    }
-                }
-            }
-        }
-        if self.args.clock == ClockKind::Realtime {
-            self.write_hlog(
-                name,
-                (self.stats.cycles + self.stats.skipped) as f64 * period_ns as f64 * 1e-9,
-            )?;
-        }
+    /// Publishes the final statistics with the reason the role ends.
+    pub fn finish(&mut self, end: EndReason) -> Result<(), RoleError> {
+        self.stats.end = end as u32;
         self.send_stats(true)
     }
 
@@ -357,82 +270,19 @@ impl RoleProcess {
     }
 }
 
-/// Runs a role's `main`: prints a failure on one line and returns the exit code.
+/// Runs a role's `main`: prints a failure on one line and returns the exit code that names
+/// its cause ([`exit`]).
 pub fn exit_code(name: &str, r: Result<(), RoleError>) -> std::process::ExitCode {
     match r {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{name}: {e}");
-            std::process::ExitCode::FAILURE
+            std::process::ExitCode::from(e.exit_code())
         }
     }
 }
 
-/// An upstream input of a role. In lockstep it follows the schedule's visibility rule (an
-/// output computed at tick j by a producer of period p is used from tick j + p on); in real
-/// time it is simply the newest sample received.
-pub struct Upstream<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static> {
-    service: &'static str,
-    sub: Sub<T>,
-    mailbox: crate::Mailbox<T>,
-    period: u64,
-    lockstep: bool,
-    newest: Option<T>,
-}
-
-impl<T> Upstream<T>
-where
-    T: Copy
-        + std::fmt::Debug
-        + iceoryx2::prelude::ZeroCopySend
-        + fjstack_contract::messages::WithHeader
-        + Validate
-        + 'static,
-{
-    /// Subscribes to `service`, produced by a role of period `period` base ticks.
-    pub fn new(p: &RoleProcess, service: &'static str, period: u64) -> Result<Self, RoleError> {
-        Ok(Self {
-            service,
-            sub: p.stack.subscriber::<T>(service)?,
-            mailbox: crate::Mailbox::new(),
-            period,
-            lockstep: p.args.clock == ClockKind::Lockstep,
-            newest: None,
-        })
-    }
-
-    /// The input to use at base tick `k`; in real time each new sample's hop latency goes
-    /// into `io`'s timers. A sample that fails its check is not used (the previous one holds)
-    /// and is counted.
-    #[inline]
-    pub fn at(&mut self, k: u64, io: &mut Inputs) -> Result<Option<T>, RoleError> {
-        let (mailbox, newest, period, lockstep, service) = (
-            &mut self.mailbox,
-            &mut self.newest,
-            self.period,
-            self.lockstep,
-            self.service,
-        );
-        ports::drain(&self.sub, |m| {
-            if !io.accept(service, m) {
-                return;
-            }
-            let timers = &mut *io.timers;
-            if lockstep {
-                mailbox.post(m.header().tick, period, *m);
-            } else {
-                let taken = crate::clock::monotonic_ns();
-                timers.record(
-                    hist::HOP_UPSTREAM,
-                    taken.saturating_sub(m.header().stamp_ns),
-                );
-                *newest = Some(*m);
-            }
-        })?;
-        Ok(if lockstep {
-            mailbox.at(k).copied()
-        } else {
-            *newest
-        })
-    }
+/// Event id of each role on the lockstep `done` event.
+pub fn done_id(role: RoleId) -> usize {
+    role as usize
 }

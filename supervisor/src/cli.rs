@@ -25,6 +25,10 @@ pub enum Command {
     Bench(BenchArgs),
     /// Validate a configuration file and print the effective configuration.
     CheckConfig(CheckConfigArgs),
+    /// Remove the iceoryx2 files of fjstack stacks whose processes are all gone.
+    Clean,
+    /// List the live fjstack stacks: id, clock, roles with their pids, uptime.
+    Ps,
 }
 
 /// Options of `bench`.
@@ -75,6 +79,10 @@ pub struct RunArgs {
     /// How long to wait for external roles to attach (s).
     #[arg(long, default_value = "60", value_parser = parse_duration)]
     pub attach_timeout: f64,
+    /// Inject a fault: ROLE:KIND@SECONDS[+FOR], KIND one of kill, stop, hang, exit, silence,
+    /// garbage; SECONDS of trajectory time (repeatable). Example: current-loop:stop@1.5
+    #[arg(long, value_name = "ROLE:KIND@SECONDS[+FOR]")]
+    pub fault: Vec<fjstack_contract::fault::RoleFault>,
 }
 
 /// The roles a stack can run, by process name.

@@ -43,7 +43,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         }
         Command::Run(args) => {
             let plan = fjstack_supervisor::run::plan(&args)?;
-            fjstack_supervisor::stack::catch_interrupts();
+            fjstack_supervisor::signals::catch();
             let (report, code) = fjstack_supervisor::run::execute(&plan)?;
             print!("{}", summary::render(&report));
             println!("report: {}", plan.out.join("report.json").display());
@@ -60,6 +60,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::CheckConfig(args) => {
             let config = fjstack_supervisor::cli::load_config(Some(&args.file), args.profile)?;
             print!("{}", config.to_toml());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Clean => {
+            print!("{}", fjstack_supervisor::stacks::clean_command());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Ps => {
+            print!("{}", fjstack_supervisor::stacks::ps_command());
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 pub use fjstack_plant::Tracking;
 
 /// Schema identifier written into every report.
-pub const SCHEMA: &str = "fjstack.report.v1";
+pub const SCHEMA: &str = "fjstack.report.v2";
 
 /// The whole report of one `sim` or `run`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -23,6 +23,106 @@ pub struct Report {
     pub criteria: Vec<Verdict>,
     /// The effective configuration (before the per-case stiffness).
     pub config: serde_json::Value,
+    /// How the run ended.
+    pub ending: EndingReport,
+    /// Faults injected with `run --fault` (multi-process runs only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faults: Option<Vec<FaultReport>>,
+    /// How closely the supervisor watched the roles (multi-process runs only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub supervision: Option<SupervisionReport>,
+}
+
+/// How a run ended (docs/REPORT.md).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct EndingReport {
+    /// `completed`, `interrupted` or `failed`.
+    pub state: String,
+    /// The role that failed.
+    pub role: Option<String>,
+    /// Why: `exited`, `killed`, `hung`, `invalid-output`, `not-ready`, `refused-inputs`,
+    /// `supervisor-lost`, `no-stop`, `timed-out`; `signal` for an interrupted run.
+    pub cause: Option<String>,
+    /// What happened, in words.
+    pub detail: Option<String>,
+    /// The failed role's exit code.
+    pub exit_code: Option<i32>,
+    /// The signal that killed the role, or that interrupted the run.
+    pub signal: Option<i32>,
+    /// Trajectory time of the injected fault behind the failure (s).
+    pub fault_t_s: Option<f64>,
+    /// Trajectory time the supervisor became aware (s).
+    pub detected_t_s: Option<f64>,
+    /// Trajectory time of the failed role's last progress the supervisor saw (s).
+    pub last_progress_t_s: Option<f64>,
+    /// Fault to detection (ms of trajectory time).
+    pub detection_latency_ms: Option<f64>,
+    /// Trajectory time at which the plant opened every switch on the safe-state command (s).
+    pub safe_state_t_s: Option<f64>,
+    /// Detection to the plant's switches opening on command (ms of wall time).
+    pub safe_state_latency_ms: Option<f64>,
+    /// First instant after the fault with every switch open: the inverter watchdog's trip or
+    /// the safe state, whichever came first (s).
+    pub switches_open_t_s: Option<f64>,
+}
+
+impl EndingReport {
+    /// A run that completed.
+    pub fn completed() -> Self {
+        Self {
+            state: "completed".into(),
+            ..Self::default()
+        }
+    }
+}
+
+/// One injected fault and its outcome.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultReport {
+    /// The role it was aimed at.
+    pub role: String,
+    /// `kill`, `stop`, `hang`, `exit`, `silence` or `garbage`.
+    pub kind: String,
+    /// Requested start, trajectory time (s).
+    pub at_s: f64,
+    /// Requested duration (s), null: until the end.
+    pub for_s: Option<f64>,
+    /// When it took effect, trajectory time (s); null if it never did.
+    pub injected_t_s: Option<f64>,
+    /// What became of it, in words.
+    pub outcome: String,
+}
+
+/// The supervisor's watch over a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SupervisionReport {
+    /// The hang bound (ms): real time, or lockstep in simulated time.
+    pub hang_ms: f64,
+    /// Lockstep: how long the stack may stand still (ms of wall time).
+    pub lockstep_stall_ms: f64,
+    /// Monitor period (ms).
+    pub poll_ms: f64,
+    /// The monitor's scheduling.
+    pub monitor: String,
+    /// Per role (lockstep: `stack`): longest silence seen and longest that counted against
+    /// it, the rest being host stalls of its CPU or pauses of the supervisor (ms).
+    pub silence_ms: std::collections::BTreeMap<String, Silence>,
+    /// Monitor polls that came late enough to count as a pause of the supervisor.
+    pub supervisor_pauses: u64,
+    /// Longest gap between two monitor polls (ms).
+    pub max_poll_gap_ms: f64,
+    /// Trajectory time zero on CLOCK_MONOTONIC (ns), once the run began: lets a script that
+    /// sends a signal itself date it on the run's time line.
+    pub epoch_ns: Option<u64>,
+}
+
+/// Longest silences of one role (ms).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Silence {
+    /// Longest silence seen, stalls included.
+    pub max: f64,
+    /// Longest silence that counted against the role.
+    pub counted: f64,
 }
 
 /// Loop rates a case ran at (Hz).
@@ -101,6 +201,12 @@ pub struct Timing {
     pub cascade_latency_us: Cascade,
     /// Inverter watchdog trips in the plant.
     pub watchdog_trips: u64,
+    /// Trajectory times of the trips (s; the first 100,000).
+    #[serde(default)]
+    pub watchdog_trip_t_s: Vec<f64>,
+    /// Emulated time the plant dropped after stalls longer than its catch-up bound (s).
+    #[serde(default)]
+    pub plant_lost_s: f64,
     /// Phase offsets of the roles' deadlines (us).
     pub phase_us: std::collections::BTreeMap<String, f64>,
     /// The machine's floor, measured for 0.5 s before the stack started and 0.5 s after it ended.

@@ -2,11 +2,13 @@
 //! `sim` plus the roles' timing.
 
 use crate::cli::{RunArgs, UsageError};
+use crate::ending::Ending;
 use crate::plots;
 use crate::report::{Cascade, CaseReport, Hist, RatesHz, RoleTiming, Timing};
-use crate::simulate::{case_dir, write_report};
-use crate::stack::{Ending, Launch, RoleSpec, StackRun};
+use crate::simulate::{case_dir, write_report_value};
+use crate::stack::{Launch, RoleSpec, StackRun};
 use anyhow::Context;
+use fjstack_contract::fault::RoleFault;
 use fjstack_contract::messages::RoleId;
 use fjstack_contract::messages::{hist, RoleStats};
 use fjstack_contract::{Config, Controller};
@@ -34,6 +36,8 @@ pub struct RunPlan {
     pub external: Vec<String>,
     /// How long to wait for them to attach.
     pub attach_timeout: Duration,
+    /// Faults to inject.
+    pub faults: Vec<RoleFault>,
 }
 
 /// Turns the command line into a plan, or a usage error; nothing is written.
@@ -50,11 +54,51 @@ pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
             .map_or(0, |d| d.as_millis());
         format!("s{}-{}", std::process::id(), t % 100_000_000)
     });
+    let runs_current = args.controller.uses_current_loop();
     for role in &args.external {
-        if role == "current-loop" && !args.controller.uses_current_loop() {
+        if role == "current-loop" && !runs_current {
             return Err(UsageError::Option(format!(
                 "--external current-loop: the {} runs no current loop",
                 args.controller.name().to_uppercase()
+            )));
+        }
+    }
+    for f in &args.fault {
+        if !crate::cli::ROLES.contains(&f.role.as_str()) {
+            return Err(UsageError::Option(format!(
+                "--fault {f}: role '{}' must be one of {}",
+                f.role,
+                crate::cli::ROLES.join(", ")
+            )));
+        }
+        if f.role == "current-loop" && !runs_current {
+            return Err(UsageError::Option(format!(
+                "--fault {f}: the {} runs no current loop",
+                args.controller.name().to_uppercase()
+            )));
+        }
+        if f.spec.at_s >= config.sim.duration {
+            return Err(UsageError::Option(format!(
+                "--fault {f}: {} s is not before the end of the run ({} s)",
+                f.spec.at_s, config.sim.duration
+            )));
+        }
+        let external = args.external.contains(&f.role);
+        if external && !f.spec.kind.by_supervisor() {
+            eprintln!(
+                "supervisor: --fault {f}: external {} gets `--fault {}` among its arguments; it injects the fault only if it implements it",
+                f.role, f.spec
+            );
+        }
+    }
+    // A stack id in use is refused before anything is written.
+    if let Ok(info) = crate::stacks::inspect(&stack_id) {
+        if info.live() {
+            let who = info
+                .pid_of("supervisor")
+                .map_or(String::new(), |p| format!(" (supervisor pid {p})"));
+            return Err(UsageError::Option(format!(
+                "stack id {stack_id} is in use by a live stack{who}; choose another --stack-id"
             )));
         }
     }
@@ -66,13 +110,16 @@ pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
         stack_id,
         external: args.external.clone(),
         attach_timeout: Duration::from_secs_f64(args.attach_timeout),
+        faults: args.fault.clone(),
     })
 }
 
 /// Exit code of a run whose role failed.
 pub const EXIT_ROLE_FAILED: u8 = 3;
-/// Exit code of an interrupted run.
-pub const EXIT_INTERRUPTED: u8 = 130;
+/// Exit code of a run interrupted by signal `sig` (130 for Ctrl-C).
+pub fn exit_interrupted(sig: i32) -> u8 {
+    (128 + sig).clamp(0, 255) as u8
+}
 
 /// Runs the plan; returns the report's path and the process exit code.
 pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
@@ -87,6 +134,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
     // Outputs of an earlier run in the same directory must not pass for this run's.
     for f in [
         "tracking.json",
+        "events.json",
         "telemetry.csv",
         "telemetry.mcap",
         "plant.hlog",
@@ -114,7 +162,18 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             } else {
                 Launch::Builtin
             };
-            RoleSpec { name, role, launch }
+            let faults = plan
+                .faults
+                .iter()
+                .filter(|f| f.role == name)
+                .map(|f| f.spec)
+                .collect();
+            RoleSpec {
+                name,
+                role,
+                launch,
+                faults,
+            }
         })
         .collect();
     let common_args = vec![
@@ -157,14 +216,26 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             eprintln!("supervisor: cannot keep off the plant's CPU {plant_cpu}: {e}");
         }
     }
+    // Stale stacks of crashed runs go first; a live stack is never touched.
+    let cleaned = crate::stacks::clean_dead();
+    if !cleaned.is_empty() {
+        let files: usize = cleaned.iter().map(|(_, n)| n).sum();
+        let ids: Vec<&str> = cleaned.iter().map(|(id, _)| id.as_str()).collect();
+        eprintln!(
+            "supervisor: removed {files} files of {} dead stack(s): {}",
+            ids.len(),
+            ids.join(", ")
+        );
+    }
     let started = Instant::now();
     let result = StackRun {
         id: &plan.stack_id,
         clock: plan.clock,
+        config: &plan.config,
+        controller: plan.controller,
         roles,
         common_args,
         plant_out: &case_out,
-        duration_s: plan.config.sim.duration,
         wall_limit,
         attach_timeout: plan.attach_timeout,
     }
@@ -190,25 +261,30 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
     }
     let code = match &result.ending {
         Ending::Completed => 0,
-        Ending::Interrupted => EXIT_INTERRUPTED,
-        Ending::RoleFailed {
-            role,
-            after_s,
-            status,
-        } => {
-            eprintln!("error: role {role} failed {after_s:.3} s after the start ({status}); the plant was put in its safe state");
-            EXIT_ROLE_FAILED
+        Ending::Interrupted { signal } => {
+            eprintln!(
+                "supervisor: {}: the stack was stopped cleanly",
+                crate::signals::name(*signal)
+            );
+            exit_interrupted(*signal)
         }
-        Ending::NotReady(r) => {
-            eprintln!("error: roles not ready: {r}");
-            EXIT_ROLE_FAILED
-        }
-        Ending::TimedOut => {
-            eprintln!("error: the run exceeded its wall-clock limit of {wall_limit:?}");
+        Ending::Failed(f) => {
+            let when = f
+                .detected_t_s
+                .map_or(String::new(), |t| format!(" at t = {t:.3} s"));
+            eprintln!(
+                "error: {} {}{when}: {}; the plant was put in its safe state",
+                f.role,
+                f.cause.name(),
+                f.detail
+            );
             EXIT_ROLE_FAILED
         }
     };
     let tracking_path = case_out.join("tracking.json");
+    let events: Option<PlantEvents> = std::fs::read_to_string(case_out.join("events.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
     let mut cases = Vec::new();
     if let Ok(text) = std::fs::read_to_string(&tracking_path) {
         let tracking: Tracking =
@@ -237,6 +313,10 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         }
         let mut timing = timing(plan, &result.stats);
         timing.floor = floor.clone();
+        if let Some(ev) = &events {
+            timing.watchdog_trip_t_s = ev.watchdog_trip_t_s.clone();
+            timing.plant_lost_s = ev.lost_s;
+        }
         cases.push(CaseReport {
             controller: plan.controller.name().into(),
             stiffness: k,
@@ -261,8 +341,23 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             tracking_path.display()
         );
     }
-    let report = write_report(&plan.out, &plan.config, plan.clock.name(), cases)?;
+    let mut report = crate::simulate::assemble_report(&plan.config, plan.clock.name(), cases)?;
+    report.ending = crate::outcome::ending_report(&result, events.as_ref());
+    report.faults = Some(crate::outcome::fault_reports(&result, events.as_ref()));
+    report.supervision = Some(crate::outcome::supervision_report(&plan.config, &result));
+    write_report_value(&plan.out, &report)?;
     Ok((report, code))
+}
+
+/// What the plant recorded of its inverters (`<case>/events.json`).
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+pub struct PlantEvents {
+    /// Trajectory times of the watchdog trips (s).
+    pub watchdog_trip_t_s: Vec<f64>,
+    /// When the plant opened every switch on command (s).
+    pub safe_state_t_s: Option<f64>,
+    /// Emulated time dropped after long stalls (s).
+    pub lost_s: f64,
 }
 
 /// The report's timing object from the roles' final statistics.
@@ -335,6 +430,8 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
         hops_us,
         cascade_latency_us,
         watchdog_trips: stats.get("plant").map_or(0, |p| p.watchdog_trips),
+        watchdog_trip_t_s: Vec::new(),
+        plant_lost_s: 0.0,
         phase_us,
         floor: None,
         stack_id: plan.stack_id.clone(),

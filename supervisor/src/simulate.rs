@@ -2,7 +2,7 @@
 //! one per core), then writes the report, telemetry and plots.
 
 use crate::cli::{SimArgs, UsageError};
-use crate::report::{CaseReport, RatesHz, Report, SCHEMA};
+use crate::report::{CaseReport, EndingReport, RatesHz, Report, SCHEMA};
 use crate::sim::{run_case, CaseRun};
 use crate::{criteria, plots};
 use anyhow::Context;
@@ -131,18 +131,36 @@ pub fn write_report(
     clock: &str,
     cases: Vec<CaseReport>,
 ) -> anyhow::Result<Report> {
-    let report = Report {
+    let report = assemble_report(config, clock, cases)?;
+    write_report_value(out, &report)?;
+    Ok(report)
+}
+
+/// The report of a completed run of `cases`.
+pub fn assemble_report(
+    config: &Config,
+    clock: &str,
+    cases: Vec<CaseReport>,
+) -> anyhow::Result<Report> {
+    Ok(Report {
         schema: SCHEMA.into(),
         profile: config.profile.name().into(),
         clock: clock.into(),
         criteria: criteria::judge(config.profile, &cases),
         cases,
         config: serde_json::to_value(config).context("serialising the configuration")?,
-    };
+        ending: EndingReport::completed(),
+        faults: None,
+        supervision: None,
+    })
+}
+
+/// Writes `report` as `out/report.json`.
+pub fn write_report_value(out: &Path, report: &Report) -> anyhow::Result<()> {
     let path = out.join("report.json");
-    let text = serde_json::to_string_pretty(&report).context("serialising the report")?;
+    let text = serde_json::to_string_pretty(report).context("serialising the report")?;
     std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
-    Ok(report)
+    Ok(())
 }
 
 /// Runs a plan and writes everything into its output directory.

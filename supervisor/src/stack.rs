@@ -1,41 +1,24 @@
-//! Process management of one stack run: spawn the roles next to our own executable, hand out
-//! the epoch, watch children and statistics, stop them (control stop, then SIGTERM, then
-//! SIGKILL), and remove the stack's iceoryx2 files.
+//! Process management of one stack run: spawn the roles next to our own executable (or the
+//! configured commands), wait until each has announced itself, hand out the epoch, watch the
+//! run (`monitor.rs`), stop every role (control stop or safe state, then SIGTERM, then
+//! SIGKILL) and remove the stack's iceoryx2 files.
 
+use crate::child::{Child, Exit};
+use crate::ending::{describe_exit, Cause, Ending, Failure, FaultRecord, Supervision};
+use crate::monitor::Monitor;
+use crate::outputs::Outputs;
+use crate::signals;
+use fjstack_contract::fault::FaultSpec;
 use fjstack_contract::messages::{
-    services, Control, ControlCommand, Header, RoleId, RoleStats, SampleRef,
+    services, Control, ControlCommand, EndReason, Header, RoleId, RoleStats, SampleRef,
 };
+use fjstack_contract::{Config, Controller};
 use fjstack_runtime::monotonic_ns;
 use fjstack_runtime::ports::{self, Pub, Stack, Sub};
 use fjstack_runtime::process::ClockKind;
 use std::collections::BTreeMap;
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-
-/// Set by SIGINT / SIGTERM.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    INTERRUPTED.store(true, Ordering::SeqCst);
-}
-
-/// Routes SIGINT and SIGTERM to a flag the monitor loop polls.
-pub fn catch_interrupts() {
-    let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
-    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-    unsafe {
-        libc::signal(libc::SIGINT, handler);
-        libc::signal(libc::SIGTERM, handler);
-    }
-}
-
-/// Whether the user asked us to stop.
-pub fn interrupted() -> bool {
-    INTERRUPTED.load(Ordering::SeqCst)
-}
 
 /// How a role's process comes to be.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -58,28 +41,8 @@ pub struct RoleSpec {
     pub role: RoleId,
     /// How it is started.
     pub launch: Launch,
-}
-
-/// How the run ended.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Ending {
-    /// The plant ran the whole duration (or its run diverged) and exited cleanly.
-    Completed,
-    /// The user interrupted the run.
-    Interrupted,
-    /// A role died or failed; the plant was put in its safe state.
-    RoleFailed {
-        /// Which role.
-        role: String,
-        /// Seconds after the start.
-        after_s: f64,
-        /// Its exit status.
-        status: String,
-    },
-    /// A role did not become ready in time.
-    NotReady(String),
-    /// The run took longer than its wall-clock limit.
-    TimedOut,
+    /// Faults to inject into it.
+    pub faults: Vec<FaultSpec>,
 }
 
 /// What a finished run left.
@@ -89,15 +52,57 @@ pub struct RunResult {
     pub ending: Ending,
     /// The last statistics sample of each role.
     pub stats: BTreeMap<String, RoleStats>,
+    /// The injected faults.
+    pub faults: Vec<FaultRecord>,
+    /// How closely the roles were watched.
+    pub supervision: Supervision,
+    /// Trajectory time zero (CLOCK_MONOTONIC ns), once handed out.
+    pub epoch_ns: Option<u64>,
     /// iceoryx2 files of the stack still present after cleanup (should be none).
     pub leftover_files: Vec<PathBuf>,
 }
 
-struct Running {
-    spec: RoleSpec,
-    /// None for an external role.
-    child: Option<Child>,
-    exited: Option<ExitStatus>,
+/// A role during the run.
+pub struct Role {
+    /// What it is.
+    pub spec: RoleSpec,
+    /// Our child process; None for an external role.
+    pub child: Option<Child>,
+    /// An external role's pid, from its iceoryx2 node.
+    pub ext_pid: Option<u32>,
+    /// An external role whose node is gone.
+    pub ext_gone: bool,
+}
+
+impl Role {
+    /// Its pid, if known and alive.
+    pub fn pid(&self) -> Option<u32> {
+        match &self.child {
+            Some(c) => c.exit.is_none().then_some(c.pid),
+            None => (!self.ext_gone).then_some(self.ext_pid).flatten(),
+        }
+    }
+
+    /// Whether it is still there.
+    pub fn running(&self) -> bool {
+        match &self.child {
+            Some(c) => c.exit.is_none(),
+            None => !self.ext_gone,
+        }
+    }
+
+    /// Sends `sig` to it (its whole group if it is our child).
+    pub fn signal(&self, sig: i32) {
+        match &self.child {
+            Some(c) => c.signal_group(sig),
+            None => {
+                if let Some(pid) = self.pid() {
+                    // SAFETY: kill with a pid iceoryx2 reports as the owner of a live node.
+                    unsafe { libc::kill(pid as libc::pid_t, sig) };
+                }
+            }
+        }
+    }
 }
 
 /// Everything needed to run one stack.
@@ -106,14 +111,16 @@ pub struct StackRun<'a> {
     pub id: &'a str,
     /// Clock.
     pub clock: ClockKind,
+    /// The case's configuration.
+    pub config: &'a Config,
+    /// Torque law.
+    pub controller: Controller,
     /// Roles to spawn.
     pub roles: Vec<RoleSpec>,
     /// Arguments every role gets (config, controller, clock, stack id).
     pub common_args: Vec<String>,
     /// The case's output directory (the plant's telemetry, every role's .hlog).
     pub plant_out: &'a Path,
-    /// Trajectory duration (s).
-    pub duration_s: f64,
     /// Give up after this much wall time.
     pub wall_limit: Duration,
     /// How long external roles may take to attach.
@@ -122,8 +129,6 @@ pub struct StackRun<'a> {
 
 /// How long a spawned role may take to open its ports.
 const READY_TIMEOUT: Duration = Duration::from_secs(30);
-/// How often the liveness of external roles' nodes is checked.
-const NODE_CHECK: Duration = Duration::from_millis(100);
 
 fn exe_dir() -> PathBuf {
     std::env::current_exe()
@@ -132,13 +137,65 @@ fn exe_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("."))
 }
 
+/// The supervisor's control publisher: every sample carries the next sequence number.
+pub struct ControlPub {
+    publisher: Pub<Control>,
+    seq: u64,
+}
+
+impl ControlPub {
+    /// Publishes `cmd`.
+    pub fn send(&mut self, cmd: ControlCommand, epoch_ns: u64, duration_s: f64) {
+        self.seq += 1;
+        let c = Control {
+            header: Header::new(
+                RoleId::Supervisor,
+                self.seq,
+                0,
+                SampleRef::default(),
+                SampleRef::default(),
+            ),
+            command: cmd as u32,
+            _pad: 0,
+            epoch_ns,
+            duration_s,
+        };
+        let _ = ports::publish(&self.publisher, c);
+    }
+}
+
+/// The ports the supervisor holds during a run.
+pub struct Ports {
+    /// Its view of the stack.
+    pub stack: Stack,
+    /// Control out.
+    pub control: ControlPub,
+    /// Statistics in, by role name.
+    pub stats: Vec<(String, Sub<RoleStats>)>,
+    /// The roles' outputs.
+    pub outputs: Outputs,
+}
+
+impl Ports {
+    /// Drains the statistics into `into`.
+    pub fn collect(&self, into: &mut BTreeMap<String, RoleStats>) {
+        for (name, s) in &self.stats {
+            let _ = ports::drain(s, |v| {
+                into.insert(name.clone(), *v);
+            });
+        }
+    }
+}
+
 impl StackRun<'_> {
     /// Runs the stack to its end; never leaves a child or an iceoryx2 file behind.
     pub fn run(&self) -> anyhow::Result<RunResult> {
-        ports::remove_stack_files(self.id);
         let stack = Stack::join(self.id, "supervisor")?;
-        let control = stack.publisher::<Control>(services::CONTROL)?;
-        let subs: Vec<(String, Sub<RoleStats>)> = self
+        let control = ControlPub {
+            publisher: stack.publisher::<Control>(services::CONTROL)?,
+            seq: 0,
+        };
+        let stats = self
             .roles
             .iter()
             .map(|r| {
@@ -148,84 +205,99 @@ impl StackRun<'_> {
                 ))
             })
             .collect::<anyhow::Result<_>>()?;
-        let mut running = Vec::new();
+        let outputs = Outputs::open(&stack)?;
+        let mut ports = Ports {
+            stack,
+            control,
+            stats,
+            outputs,
+        };
+        let mut roles = Vec::new();
         let mut result = RunResult {
             ending: Ending::Completed,
             stats: BTreeMap::new(),
+            faults: Vec::new(),
+            supervision: Supervision::default(),
+            epoch_ns: None,
             leftover_files: Vec::new(),
         };
-        let spawned = self.spawn_all(&mut running);
-        if let Err(e) = spawned {
-            stop_all(&stack, &control, &mut running, ControlCommand::Stop);
-            drop(subs);
-            drop(stack);
-            ports::remove_stack_files(self.id);
+        if let Err(e) = self.spawn_all(&mut roles) {
+            self.stop(&mut ports, &mut roles, &mut result, ControlCommand::Stop);
+            self.teardown(ports, &roles);
             return Err(e);
         }
-        result.ending = self.supervise(&stack, &control, &subs, &mut running, &mut result.stats);
-        let cmd = if matches!(result.ending, Ending::RoleFailed { .. }) {
+        let ready = self.wait_ready(&mut ports, &mut roles, &mut result.stats);
+        result.ending = match ready {
+            Some(ending) => ending,
+            None => {
+                let epoch_ns = monotonic_ns() + 100_000_000;
+                result.epoch_ns = Some(epoch_ns);
+                let mut m = Monitor::new(self, epoch_ns);
+                let ending = m.run(&mut ports, &mut roles, &mut result.stats);
+                result.faults = m.fault_records();
+                result.supervision = m.supervision();
+                ending
+            }
+        };
+        let cmd = if matches!(result.ending, Ending::Failed(_)) {
             ControlCommand::SafeState
         } else {
             ControlCommand::Stop
         };
-        stop_all(&stack, &control, &mut running, cmd);
-        for (name, s) in &subs {
-            let _ = ports::drain(s, |v| {
-                result.stats.insert(name.clone(), *v);
-            });
-        }
-        // Every child is reaped: whatever a killed role left is stale now.
-        let _ = stack.node().try_cleanup_dead_nodes();
-        // An external role that ignored the stop still uses the stack's files: leave them.
-        let still_attached = running
-            .iter()
-            .any(|r| r.child.is_none() && r.exited.is_none());
-        drop(subs);
-        drop(control);
-        drop(stack);
-        if !still_attached {
-            ports::remove_stack_files(self.id);
-        }
-        result.leftover_files = ports::stack_files(self.id);
+        self.stop(&mut ports, &mut roles, &mut result, cmd);
+        ports.collect(&mut result.stats);
+        result.leftover_files = self.teardown(ports, &roles);
         Ok(result)
     }
 
-    fn role_args(&self) -> Vec<String> {
+    /// Removes dead nodes and, unless an external role still holds them, the stack's files.
+    fn teardown(&self, ports: Ports, roles: &[Role]) -> Vec<PathBuf> {
+        // Every child is reaped: whatever a killed role left is stale now.
+        let _ = ports.stack.node().try_cleanup_dead_nodes();
+        let still_attached = roles.iter().any(|r| r.child.is_none() && !r.ext_gone);
+        drop(ports);
+        if !still_attached {
+            ports::remove_stack_files(self.id);
+        }
+        ports::stack_files(self.id)
+    }
+
+    fn role_args(&self, spec: &RoleSpec) -> Vec<String> {
         let mut args = self.common_args.clone();
         args.push("--out".into());
         args.push(self.plant_out.display().to_string());
+        for f in spec.faults.iter().filter(|f| !f.kind.by_supervisor()) {
+            args.push("--fault".into());
+            args.push(f.to_string());
+        }
         args
     }
 
-    fn spawn_all(&self, running: &mut Vec<Running>) -> anyhow::Result<()> {
+    fn spawn_all(&self, roles: &mut Vec<Role>) -> anyhow::Result<()> {
         let dir = exe_dir();
-        let args = self.role_args();
         for spec in &self.roles {
+            let args = self.role_args(spec);
             let argv = match &spec.launch {
                 Launch::Builtin => vec![dir.join(spec.name).display().to_string()],
                 Launch::Command(c) => c.clone(),
                 Launch::External => {
                     self.announce_external(spec, &dir, &args)?;
-                    running.push(Running {
+                    roles.push(Role {
                         spec: spec.clone(),
                         child: None,
-                        exited: None,
+                        ext_pid: None,
+                        ext_gone: false,
                     });
                     continue;
                 }
             };
-            let mut cmd = Command::new(&argv[0]);
-            cmd.args(&argv[1..]).args(&args).stdin(Stdio::null());
-            // Own process group: a Ctrl-C in the terminal reaches the supervisor only, which
-            // then stops the roles in order and still collects what they have.
-            cmd.process_group(0);
-            let child = cmd
-                .spawn()
+            let child = Child::spawn(spec.name, &argv, &args)
                 .map_err(|e| anyhow::anyhow!("cannot start {} ({}): {e}", spec.name, argv[0]))?;
-            running.push(Running {
+            roles.push(Role {
                 spec: spec.clone(),
                 child: Some(child),
-                exited: None,
+                ext_pid: None,
+                ext_gone: false,
             });
         }
         Ok(())
@@ -256,34 +328,37 @@ impl StackRun<'_> {
         Ok(())
     }
 
-    fn supervise(
+    /// Waits until every role has announced itself with a statistics sample; returns an
+    /// ending if the run cannot begin.
+    fn wait_ready(
         &self,
-        stack: &Stack,
-        control: &Pub<Control>,
-        subs: &[(String, Sub<RoleStats>)],
-        running: &mut [Running],
+        ports: &mut Ports,
+        roles: &mut [Role],
         stats: &mut BTreeMap<String, RoleStats>,
-    ) -> Ending {
+    ) -> Option<Ending> {
         let start = Instant::now();
-        let collect = |stats: &mut BTreeMap<String, RoleStats>| {
-            for (name, s) in subs {
-                let _ = ports::drain(s, |v| {
-                    stats.insert(name.clone(), *v);
-                });
+        while stats.len() < ports.stats.len() {
+            ports.collect(stats);
+            for r in roles.iter_mut() {
+                let Some(c) = r.child.as_mut() else { continue };
+                if let Some(e) = c.poll() {
+                    return Some(Ending::Failed(Failure {
+                        role: r.spec.name.to_owned(),
+                        cause: Cause::of_exit(e),
+                        detail: format!("{} before the run began", e.describe()),
+                        exit: Some(e),
+                        detected_ns: monotonic_ns(),
+                        detected_t_s: None,
+                        last_progress_t_s: None,
+                    }));
+                }
             }
-        };
-        // Every role announces itself with a statistics sample once its ports are up.
-        while stats.len() < subs.len() {
-            collect(stats);
-            if let Some(e) = check_children(running, start) {
-                return e;
-            }
-            if interrupted() {
-                return Ending::Interrupted;
+            if let Some(signal) = signals::received() {
+                return Some(Ending::Interrupted { signal });
             }
             // A spawned role has READY_TIMEOUT to open its ports, an external one the
             // attach timeout.
-            let late: Vec<_> = running
+            let late: Vec<_> = roles
                 .iter()
                 .filter(|r| !stats.contains_key(r.spec.name))
                 .filter(|r| {
@@ -296,167 +371,170 @@ impl StackRun<'_> {
                 .map(|r| r.spec.name)
                 .collect();
             if !late.is_empty() {
-                return Ending::NotReady(late.join(", "));
+                return Some(Ending::Failed(Failure {
+                    role: late.join(", "),
+                    cause: Cause::NotReady,
+                    detail: format!(
+                        "did not announce itself within {:.0} s",
+                        start.elapsed().as_secs_f64()
+                    ),
+                    exit: None,
+                    detected_ns: monotonic_ns(),
+                    detected_t_s: None,
+                    last_progress_t_s: None,
+                }));
             }
             std::thread::sleep(Duration::from_millis(2));
         }
-        // One epoch for everyone, far enough ahead for all roles to see the command.
-        let epoch_ns = monotonic_ns() + 100_000_000;
-        send(control, ControlCommand::Run, epoch_ns, self.duration_s);
-        let begun = Instant::now();
-        let mut node_checked = Instant::now();
-        loop {
-            collect(stats);
-            if let Some(e) = check_children(running, begun) {
-                return e;
+        // External roles: their pids, for signals and /proc.
+        if let Ok(info) = crate::stacks::inspect(self.id) {
+            for r in roles.iter_mut().filter(|r| r.child.is_none()) {
+                r.ext_pid = info.pid_of(r.spec.name);
             }
-            if node_checked.elapsed() >= NODE_CHECK {
-                node_checked = Instant::now();
-                // A role publishes its final statistics before its node goes: take them first.
-                collect(stats);
-                if let Some(e) = check_external(stack, running, stats, begun) {
-                    return e;
-                }
-            }
-            if running
-                .iter()
-                .any(|r| r.spec.role == RoleId::Plant && r.exited.is_some())
-            {
-                return Ending::Completed;
-            }
-            if interrupted() {
-                return Ending::Interrupted;
-            }
-            if begun.elapsed() > self.wall_limit {
-                return Ending::TimedOut;
-            }
-            std::thread::sleep(Duration::from_millis(5));
         }
+        None
     }
-}
 
-fn send(control: &Pub<Control>, cmd: ControlCommand, epoch_ns: u64, duration_s: f64) {
-    let c = Control {
-        header: Header::new(
-            RoleId::Supervisor,
-            1,
-            0,
-            SampleRef::default(),
-            SampleRef::default(),
-        ),
-        command: cmd as u32,
-        _pad: 0,
-        epoch_ns,
-        duration_s,
-    };
-    let _ = ports::publish(control, c);
-}
-
-/// An external role whose node is gone failed, unless it is the plant and its final
-/// statistics arrived: then the run completed (an external process cannot be reaped by us).
-fn check_external(
-    stack: &Stack,
-    running: &mut [Running],
-    stats: &BTreeMap<String, RoleStats>,
-    start: Instant,
-) -> Option<Ending> {
-    for r in running
-        .iter_mut()
-        .filter(|r| r.child.is_none() && r.exited.is_none())
-    {
-        if !stack.node_alive(r.spec.name).unwrap_or(true) {
-            r.exited = Some(ExitStatus::default());
-            let finished = stats.get(r.spec.name).is_some_and(|s| s.last == 1);
-            return Some(if r.spec.role == RoleId::Plant && finished {
-                Ending::Completed
-            } else {
-                Ending::RoleFailed {
-                    role: r.spec.name.to_owned(),
-                    after_s: start.elapsed().as_secs_f64(),
-                    status: "its iceoryx2 node is gone (external process)".into(),
-                }
-            });
-        }
+    /// How long the roles may take to stop: the plant writes its recording after the stop.
+    fn stop_wait(&self) -> Duration {
+        Duration::from_secs_f64(5.0 + 0.1 * self.config.sim.duration)
     }
-    None
-}
 
-/// Reaps exited children; a role other than the plant exiting, or the plant failing, is a
-/// role failure.
-fn check_children(running: &mut [Running], start: Instant) -> Option<Ending> {
-    for r in running.iter_mut() {
-        let Some(child) = r.child.as_mut() else {
-            continue;
-        };
-        if r.exited.is_none() {
-            if let Ok(Some(status)) = child.try_wait() {
-                r.exited = Some(status);
-                let clean = status.success() && r.spec.role == RoleId::Plant;
-                if !clean {
-                    return Some(Ending::RoleFailed {
-                        role: r.spec.name.to_owned(),
-                        after_s: start.elapsed().as_secs_f64(),
-                        status: status.to_string(),
-                    });
+    /// Stop escalation: the control command (stop, or safe state after a failure), then
+    /// SIGTERM, then SIGKILL; every child is reaped. A role that fails while stopping, or
+    /// does not stop, fails a run that had not failed yet. An external role gets the control
+    /// command and is waited for (its node leaving), not killed.
+    fn stop(
+        &self,
+        ports: &mut Ports,
+        roles: &mut [Role],
+        result: &mut RunResult,
+        cmd: ControlCommand,
+    ) {
+        ports.control.send(cmd, 0, 0.0);
+        let started = monotonic_ns();
+        // A hung role of ours is killed at once (after the plant was told to open its
+        // switches): it will not obey the command, and waiting for it only delays the rest.
+        if let Ending::Failed(f) = &result.ending {
+            if matches!(f.cause, Cause::Hung | Cause::InvalidOutput) {
+                if let Some(c) = roles
+                    .iter_mut()
+                    .find(|r| r.spec.name == f.role)
+                    .and_then(|r| r.child.as_mut())
+                {
+                    c.kill();
                 }
             }
         }
-    }
-    None
-}
-
-/// Stop escalation: control command, then SIGTERM, then SIGKILL; every child is reaped. An
-/// external role gets the control command and is waited for (its node leaving), not killed.
-fn stop_all(stack: &Stack, control: &Pub<Control>, running: &mut [Running], cmd: ControlCommand) {
-    send(control, cmd, 0, 0.0);
-    let wait = |running: &mut [Running], limit: Duration| {
-        let t = Instant::now();
-        while t.elapsed() < limit {
-            let mut all = true;
-            for r in running.iter_mut().filter(|r| r.exited.is_none()) {
-                let gone = match r.child.as_mut() {
-                    Some(c) => c.try_wait().ok().flatten(),
-                    None => {
-                        (!stack.node_alive(r.spec.name).unwrap_or(false)).then(ExitStatus::default)
+        let mut stats = std::mem::take(&mut result.stats);
+        let settle = |roles: &mut [Role], ports: &mut Ports, stats: &mut BTreeMap<_, _>| {
+            ports.collect(stats);
+            let mut exits = Vec::new();
+            for r in roles.iter_mut() {
+                match r.child.as_mut() {
+                    Some(c) if c.exit.is_none() => {
+                        if let Some(e) = c.poll() {
+                            exits.push((r.spec.name, e));
+                        }
                     }
-                };
-                match gone {
-                    Some(s) => r.exited = Some(s),
-                    None => all = false,
+                    None if !r.ext_gone
+                        && !ports.stack.node_alive(r.spec.name).unwrap_or(false) =>
+                    {
+                        r.ext_gone = true;
+                    }
+                    _ => {}
                 }
             }
-            if all {
-                return true;
+            exits
+        };
+        let wait = |limit: Duration,
+                    roles: &mut [Role],
+                    ports: &mut Ports,
+                    stats: &mut BTreeMap<String, RoleStats>,
+                    exits: &mut Vec<(&'static str, Exit)>| {
+            let t = Instant::now();
+            loop {
+                exits.extend(settle(roles, ports, stats));
+                if roles.iter().all(|r| !r.running()) || t.elapsed() > limit {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(5));
             }
-            std::thread::sleep(Duration::from_millis(5));
+        };
+        let mut exits = Vec::new();
+        wait(self.stop_wait(), roles, ports, &mut stats, &mut exits);
+        let stuck: Vec<&'static str> = roles
+            .iter()
+            .filter(|r| r.running())
+            .map(|r| r.spec.name)
+            .collect();
+        for r in roles.iter().filter(|r| r.running()) {
+            match &r.child {
+                Some(c) => c.signal_group(libc::SIGTERM),
+                None => eprintln!(
+                    "warning: external {} did not stop; it is not ours to kill",
+                    r.spec.name
+                ),
+            }
         }
-        false
-    };
-    if wait(running, Duration::from_secs(3)) {
-        return;
-    }
-    for r in running.iter().filter(|r| r.exited.is_none()) {
-        match &r.child {
-            // The child leads its own process group: a wrapper command's children go too.
-            // SAFETY: kill with the group of our own, unreaped child.
-            Some(c) => unsafe {
-                libc::kill(-(c.id() as libc::pid_t), libc::SIGTERM);
-            },
-            None => eprintln!(
-                "warning: external {} did not stop; it is not ours to kill",
-                r.spec.name
-            ),
+        if !stuck.is_empty() {
+            let mut late = Vec::new();
+            wait(Duration::from_secs(2), roles, ports, &mut stats, &mut late);
+            for r in roles.iter_mut() {
+                if let Some(c) = r.child.as_mut() {
+                    if c.exit.is_none() {
+                        c.kill();
+                    }
+                }
+            }
         }
-    }
-    if wait(running, Duration::from_secs(2)) {
-        return;
-    }
-    for r in running.iter_mut().filter(|r| r.exited.is_none()) {
-        if let Some(c) = r.child.as_mut() {
-            // SAFETY: as above.
-            unsafe { libc::kill(-(c.id() as libc::pid_t), libc::SIGKILL) };
-            let _ = c.kill();
-            r.exited = c.wait().ok();
+        // The first problem of the stop phase fails a run that was going to succeed.
+        if matches!(
+            result.ending,
+            Ending::Completed | Ending::Interrupted { .. }
+        ) {
+            let failure = if let Some(name) = stuck.first() {
+                Some(Failure {
+                    role: (*name).to_owned(),
+                    cause: Cause::NoStop,
+                    detail: format!(
+                        "did not stop within {:.1} s of the {} command",
+                        self.stop_wait().as_secs_f64(),
+                        if cmd == ControlCommand::Stop {
+                            "stop"
+                        } else {
+                            "safe-state"
+                        }
+                    ),
+                    exit: None,
+                    detected_ns: monotonic_ns(),
+                    detected_t_s: None,
+                    last_progress_t_s: None,
+                })
+            } else {
+                exits
+                    .iter()
+                    .find(|(_, e)| *e != Exit::Code(0))
+                    .map(|(name, e)| Failure {
+                        role: (*name).to_owned(),
+                        cause: Cause::of_exit(*e),
+                        detail: format!(
+                            "{} while stopping",
+                            describe_exit(
+                                *e,
+                                stats.get(*name).and_then(|s| EndReason::from_wire(s.end))
+                            )
+                        ),
+                        exit: Some(*e),
+                        detected_ns: started,
+                        detected_t_s: None,
+                        last_progress_t_s: None,
+                    })
+            };
+            if let Some(f) = failure {
+                result.ending = Ending::Failed(f);
+            }
         }
+        result.stats = stats;
     }
 }

@@ -47,6 +47,7 @@ pub fn render(report: &Report) -> String {
             render_timing(&mut s, t, c.wall_s);
         }
     }
+    render_ending(&mut s, report);
     let _ = writeln!(s, "criteria (MODEL.md section 8):");
     for v in &report.criteria {
         let tag = match v.outcome {
@@ -58,6 +59,65 @@ pub fn render(report: &Report) -> String {
         let _ = writeln!(s, "  {} {tag}  {}", v.id, v.detail);
     }
     s
+}
+
+/// How the run ended, its faults, and how closely it was watched.
+fn render_ending(s: &mut String, report: &Report) {
+    let e = &report.ending;
+    let ms = |v: Option<f64>| v.map_or("n/a".to_owned(), |v| format!("{v:.1} ms"));
+    match e.state.as_str() {
+        "failed" => {
+            let _ = writeln!(
+                s,
+                "ending: failed: {} {} at t = {}: {}",
+                e.role.as_deref().unwrap_or("?"),
+                e.cause.as_deref().unwrap_or("?"),
+                e.detected_t_s.map_or("?".into(), |t| format!("{t:.3} s")),
+                e.detail.as_deref().unwrap_or("")
+            );
+            let _ = writeln!(
+                s,
+                "  detection latency {}, switches open at t = {}, safe state {} after detection",
+                ms(e.detection_latency_ms),
+                e.switches_open_t_s
+                    .map_or("n/a".into(), |t| format!("{t:.4} s")),
+                ms(e.safe_state_latency_ms)
+            );
+        }
+        state => {
+            let _ = writeln!(
+                s,
+                "ending: {state}{}",
+                e.detail
+                    .as_deref()
+                    .map_or(String::new(), |d| format!(" ({d})"))
+            );
+        }
+    }
+    for f in report.faults.iter().flatten() {
+        let _ = writeln!(
+            s,
+            "  fault {}:{}@{}{}: {}",
+            f.role,
+            f.kind,
+            f.at_s,
+            f.for_s.map_or(String::new(), |d| format!("+{d}")),
+            f.outcome
+        );
+    }
+    if let Some(sv) = &report.supervision {
+        let worst = sv
+            .silence_ms
+            .iter()
+            .filter(|(name, _)| e.role.as_deref() != Some(name.as_str()))
+            .map(|(_, v)| v.counted)
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            s,
+            "supervision: hang bound {} ms, monitor {} every {} ms; longest counted silence of a healthy role {worst:.1} ms; {} supervisor pauses (longest poll gap {:.1} ms)",
+            sv.hang_ms, sv.monitor, sv.poll_ms, sv.supervisor_pauses, sv.max_poll_gap_ms
+        );
+    }
 }
 
 fn render_timing(s: &mut String, t: &crate::report::Timing, wall_s: f64) {

@@ -76,7 +76,7 @@ fn generate() -> String {
         usize_is_size_t: true,
         style: cbindgen::Style::Type,
         header: Some(
-            "/* fjstack wire types, protocol version 1. Generated from \
+            "/* fjstack wire types, protocol version 2. Generated from \
              contract/src/messages.rs by cbindgen\n   (tests/tests/c_header.rs); do not edit. \
              Units and semantics: docs/CONTRACT.md. */\n#ifndef FJSTACK_H\n#define FJSTACK_H"
                 .into(),
@@ -129,7 +129,7 @@ fn header_is_what_the_generator_gives() {
         "contract/include/fjstack.h is stale: run `FJSTACK_BLESS=1 cargo test --release -p \
          fjstack-tests --test c_header` and commit it"
     );
-    assert_eq!(messages::PROTOCOL_VERSION, 1, "update the header's comment");
+    assert_eq!(messages::PROTOCOL_VERSION, 2, "update the header's comment");
 }
 
 /// Rust's layout: (size, align, field offsets) per type.
@@ -213,8 +213,10 @@ fn rust_layout() -> BTreeMap<&'static str, (usize, usize, BTreeMap<&'static str,
             rejected_inputs,
             cpu_ns,
             watchdog_trips,
+            fault_ns,
+            safe_state_ns,
             last,
-            _pad,
+            end,
             hists
         }
     )

@@ -4,8 +4,7 @@
 //! must refuse exactly the corrupt commands, and nothing may be left behind.
 
 use fjstack_contract::messages::{
-    services, Control, ControlCommand, Header, RoleId, RoleStats, SampleRef, SensorSample,
-    SwitchCommand,
+    services, Control, ControlCommand, Header, RoleId, RoleStats, SensorSample, SwitchCommand,
 };
 use fjstack_runtime::ports::{self, Stack};
 use fjstack_tests::{assert_clean, bin, read_json, stack_id, wait_child, wait_until, Scratch};
@@ -13,24 +12,12 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 fn stats(seq: u64, cycles: u64, last: bool) -> RoleStats {
-    RoleStats {
-        header: Header::new(
-            RoleId::Current,
-            seq,
-            0,
-            SampleRef::default(),
-            SampleRef::default(),
-        ),
-        cycles,
-        skipped: 0,
-        deadline_misses: 0,
-        rejected_inputs: 0,
-        cpu_ns: 0,
-        watchdog_trips: 0,
-        last: u32::from(last),
-        _pad: 0,
-        hists: Default::default(),
-    }
+    let mut s = RoleStats::new(RoleId::Current);
+    s.header.seq = seq;
+    s.cycles = cycles;
+    s.last = u32::from(last);
+    s.end = u32::from(last);
+    s
 }
 
 /// Runs the peer until the supervisor says stop; returns (cycles, corrupt commands sent).

@@ -100,7 +100,7 @@ fn check_claims(r: &Value, a7_limit: f64) {
 #[test]
 fn paper_profile_passes_a1_to_a8() {
     let (_dir, r) = run_profile("paper");
-    assert_eq!(r["schema"], "fjstack.report.v1");
+    assert_eq!(r["schema"], "fjstack.report.v2");
     assert_eq!(r["clock"], "offline");
     assert_eq!(
         case(&r, "sme", 1e4)["rates_hz"]["switching"].as_f64(),

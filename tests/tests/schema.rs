@@ -11,7 +11,7 @@ fn hist() -> Value {
 
 fn bench_report() -> Value {
     json!({
-        "schema": "fjstack.report.v1", "profile": "default", "clock": "bench",
+        "schema": "fjstack.report.v2", "profile": "default", "clock": "bench",
         "bench": { "iceoryx2_poll_hop_ns": hist(), "iceoryx2_event_hop_ns": hist(),
                    "uds_poll_hop_ns": hist(), "atomic_hop_ns": hist() },
         "floor": { "waker_lateness_us": { "plant": hist() }, "handoff_ns": hist() }
@@ -57,6 +57,6 @@ fn schema_tells_valid_from_broken_reports() {
         assert!(validate_report(&r).is_err(), "{what} passed validation");
     }
     // A sim report needs its cases, criteria and configuration.
-    let sim = json!({ "schema": "fjstack.report.v1", "profile": "default", "clock": "offline" });
+    let sim = json!({ "schema": "fjstack.report.v2", "profile": "default", "clock": "offline" });
     assert!(validate_report(&sim).is_err());
 }

@@ -5,8 +5,8 @@
 use fjstack_contract::messages::{
     services, CurrentSetpoint, RoleId, SensorSample, SwitchCommand, TorqueSetpoint,
 };
-use fjstack_runtime::ports;
-use fjstack_runtime::process::{RoleError, RoleProcess, Upstream};
+use fjstack_runtime::cycles::Upstream;
+use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::Schedule;
 use fjstack_torque_loop::{TorqueOutput, TorqueRole};
 
@@ -35,8 +35,8 @@ pub fn run() -> Result<(), RoleError> {
     p.run_cycles("torque-loop", &settings, period_ns, &sensors, |s, io| {
         let sp = setpoint.at(s.header.tick, io)?;
         match role.step(s, sp.as_ref()) {
-            TorqueOutput::Current(c) => ports::publish_stamped(&to_current, c)?,
-            TorqueOutput::Switch(c) => ports::publish_stamped(&to_plant, c)?,
+            TorqueOutput::Current(c) => io.publish(&to_current, c)?,
+            TorqueOutput::Switch(c) => io.publish(&to_plant, c)?,
         }
         Ok(())
     })

@@ -1,0 +1,107 @@
+//! The plant on wall-clock time: on its own timer it integrates up to the present with the
+//! switch states in force (commands taken at the instant they arrive, see `live.rs`), runs
+//! the inverter watchdog and publishes a sensor sample.
+
+use crate::live::LivePlant;
+use crate::lockstep::told;
+use crate::run::{note_refusals, PlantRun, Ports};
+use fjstack_contract::messages::{hist, EndReason};
+use fjstack_runtime::cycles::CycleIo;
+use fjstack_runtime::ports;
+use fjstack_runtime::process::{RoleError, RoleProcess};
+use fjstack_runtime::{monotonic_ns, Periodic};
+
+pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<EndReason, RoleError> {
+    let config = p.config.clone();
+    let rt = config.realtime.clone();
+    p.apply_realtime(&rt.plant)?;
+    let Some(go) = p.wait_for_run()? else {
+        return Ok(EndReason::Stopped);
+    };
+    let period_ns = 1_000_000_000 / u64::from(rt.sensor_rate);
+    let switching_ns = 1_000_000_000 / u64::from(config.rates.switching);
+    let mut timer = Periodic::new(
+        go.epoch_ns,
+        (rt.plant.phase_us * 1e3) as u64,
+        period_ns,
+        rt.plant.wait,
+        (rt.plant.margin_us * 1e3) as u64,
+    );
+    let mut live = LivePlant::new(
+        run.plant.clone(),
+        go.epoch_ns,
+        1.0 / (f64::from(config.rates.switching) * f64::from(config.sim.rk4_substeps)),
+        u64::from(rt.watchdog_periods) * switching_ns,
+    );
+    let stats_every = (1_000_000_000 / period_ns).max(1);
+    // One cycle per sensor period of the run: the deadlines 0 .. duration x rate.
+    let periods = (config.sim.duration * f64::from(rt.sensor_rate)).round() as u64;
+    let traj_s = |ns: u64| ns.saturating_sub(go.epoch_ns) as f64 * 1e-9;
+    let mut port_error = None;
+    let end = loop {
+        let timers = &mut p.timers;
+        let wake = timer.wait_polling(|| match ports::latest(&ports.commands) {
+            Ok(Some(c)) => live.arrive(c, timers),
+            Ok(None) => {}
+            Err(e) => port_error = Some(e),
+        });
+        if let Some(e) = port_error.take() {
+            return Err(e.into());
+        }
+        if wake.n >= periods {
+            // The run ends at the deadline of index `periods`; count only the deadlines before
+            // it that a late last cycle passed.
+            p.stats.skipped += periods.saturating_sub(wake.n - wake.skipped);
+            live.apply_pending();
+            break EndReason::Finished;
+        }
+        p.stats.skipped += wake.skipped;
+        p.timers.wake(wake.deadline_ns, wake.woke_ns);
+        let faults = p.fault_step(traj_s(wake.woke_ns))?;
+        if faults.exit {
+            break EndReason::InjectedExit;
+        }
+        if let Some(c) = ports::latest(&ports.commands)? {
+            live.arrive(c, &mut p.timers);
+        }
+        live.apply_pending();
+        live.integrate_to(monotonic_ns());
+        let t = traj_s(live.last_ns);
+        let s = live.plant.sample(wake.n, t);
+        CycleIo::new(&mut p.timers, &mut p.stats.rejected_inputs, "plant", faults)
+            .publish(&ports.sensors, s)?;
+        p.timers
+            .record(hist::COMPUTE, monotonic_ns() - wake.woke_ns);
+        ports::drain(&ports.setpoints, |sp| run.recorder.on_setpoint(sp))?;
+        p.stats.cycles += 1;
+        p.stats.watchdog_trips = live.trips;
+        note_refusals(&mut p.stats.rejected_inputs, live.plant.rejected());
+        if !run
+            .recorder
+            .on_tick(&s, &live.in_force, run.circle.angles_at(t))
+        {
+            break EndReason::Diverged;
+        }
+        if monotonic_ns() > wake.deadline_ns + period_ns {
+            p.stats.deadline_misses += 1;
+        }
+        if let Some(c) = p.told_to_stop()? {
+            live.plant.open_all();
+            run.plant = live.plant.clone();
+            break told(p, run, c, traj_s(monotonic_ns()));
+        }
+        p.check_supervisor(wake.woke_ns)?;
+        if p.stats.cycles.is_multiple_of(stats_every) {
+            p.send_stats(false)?;
+        }
+    };
+    p.write_hlog("plant", traj_s(live.last_ns))?;
+    p.stats.watchdog_trips = live.trips;
+    for &ns in &live.trip_ns {
+        run.events.trip(traj_s(ns));
+    }
+    run.events.lost_s = live.lost_ns as f64 * 1e-9;
+    live.plant.open_all();
+    run.plant = live.plant;
+    Ok(end)
+}

@@ -1,0 +1,318 @@
+//! A loop role's cycles on either clock: wake (on the plant's tick event in lockstep, on its
+//! own timer in real time), take the newest sensor sample and the upstream outputs, step the
+//! law, publish, and between cycles obey control, watch the supervisor's heartbeat and apply
+//! the faults the role was told to inject into itself.
+
+use crate::fault::{self, FaultStep};
+use crate::ports::{self, PortError, Pub, Sub};
+use crate::process::{done_id, ClockKind, RoleError, RoleProcess};
+use crate::stats::Timers;
+use fjstack_contract::messages::{
+    hist, services, ControlCommand, EndReason, SensorSample, Validate, WithHeader,
+};
+use fjstack_contract::realtime::RoleRealtime;
+use iceoryx2::prelude::ZeroCopySend;
+use std::fmt::Debug;
+use std::time::Duration;
+
+/// The protocol version an injected `garbage` fault writes: no consumer accepts it.
+pub const GARBAGE_PROTOCOL: u32 = 0xDEAD;
+
+/// What a cycle reads and writes besides the law: latency histograms, refused samples, and
+/// the outputs (which an injected fault may silence or corrupt).
+pub struct CycleIo<'a> {
+    /// Latency histograms.
+    pub timers: &'a mut Timers,
+    /// Samples refused so far (the role's `rejected_inputs`).
+    pub rejected: &'a mut u64,
+    role: &'a str,
+    silence: bool,
+    garbage: bool,
+}
+
+impl<'a> CycleIo<'a> {
+    /// The io of a cycle of `role` under the faults in force.
+    pub fn new(
+        timers: &'a mut Timers,
+        rejected: &'a mut u64,
+        role: &'a str,
+        faults: FaultStep,
+    ) -> Self {
+        Self {
+            timers,
+            rejected,
+            role,
+            silence: faults.silence,
+            garbage: faults.garbage,
+        }
+    }
+
+    /// Whether `sample` of `service` may be used; a refused one is counted, and the first
+    /// refusal of the process is reported on stderr (a fault path, not the hot path).
+    pub fn accept(&mut self, service: &str, sample: &impl Validate) -> bool {
+        match sample.check() {
+            Ok(()) => true,
+            Err(why) => {
+                *self.rejected += 1;
+                if *self.rejected == 1 {
+                    eprintln!(
+                        "{}: refused a {service} sample ({why}); holding the last valid one",
+                        self.role
+                    );
+                }
+                false
+            }
+        }
+    }
+
+    /// Stamps `value` with CLOCK_MONOTONIC now and publishes it, unless an injected fault
+    /// silences this role (nothing is sent) or makes it publish garbage (a wrong protocol).
+    #[inline]
+    pub fn publish<T>(&mut self, p: &Pub<T>, mut value: T) -> Result<(), PortError>
+    where
+        T: Debug + Copy + ZeroCopySend + WithHeader,
+    {
+        if self.silence {
+            return Ok(());
+        }
+        if self.garbage {
+            value.header_mut().protocol = GARBAGE_PROTOCOL;
+        }
+        ports::publish_stamped(p, value)
+    }
+}
+
+impl RoleProcess {
+    /// Checks the injected faults at trajectory time `t_s`: announces one that starts (a
+    /// statistics sample carrying its instant), blocks through a hang, and returns what the
+    /// cycle must do about the rest.
+    pub fn fault_step(&mut self, t_s: f64) -> Result<FaultStep, RoleError> {
+        if !self.faults.any() {
+            return Ok(FaultStep::default());
+        }
+        let step = self.faults.at(t_s, crate::clock::monotonic_ns());
+        if step.started {
+            self.send_stats(false)?;
+        }
+        if let Some(until) = step.hang_until_ns {
+            fault::hang(until);
+        }
+        Ok(step)
+    }
+
+    /// Ends the role because the supervisor is gone: final statistics, then the error.
+    fn supervisor_lost(&mut self, e: RoleError) -> RoleError {
+        let _ = self.finish(EndReason::SupervisorLost);
+        e
+    }
+
+    /// Runs the role's cycles until the supervisor says stop: in lockstep, one cycle each time
+    /// the plant wakes this role; in real time, one cycle per period on this role's timer.
+    /// `cycle` reads the newest sensor sample's inputs, steps the law and publishes through
+    /// its [`CycleIo`].
+    pub fn run_cycles(
+        &mut self,
+        name: &str,
+        rt_settings: &RoleRealtime,
+        period_ns: u64,
+        sensors: &Sub<SensorSample>,
+        mut cycle: impl FnMut(&SensorSample, &mut CycleIo) -> Result<(), RoleError>,
+    ) -> Result<(), RoleError> {
+        let end = match self.args.clock {
+            ClockKind::Lockstep => self.lockstep_cycles(name, sensors, &mut cycle)?,
+            ClockKind::Realtime => {
+                self.realtime_cycles(name, rt_settings, period_ns, sensors, &mut cycle)?
+            }
+        };
+        if self.args.clock == ClockKind::Realtime {
+            self.write_hlog(
+                name,
+                (self.stats.cycles + self.stats.skipped) as f64 * period_ns as f64 * 1e-9,
+            )?;
+        }
+        self.finish(end)
+    }
+
+    fn lockstep_cycles(
+        &mut self,
+        name: &str,
+        sensors: &Sub<SensorSample>,
+        cycle: &mut impl FnMut(&SensorSample, &mut CycleIo) -> Result<(), RoleError>,
+    ) -> Result<EndReason, RoleError> {
+        let tick = self.stack.listener(&format!("{}/{name}", services::TICK))?;
+        let done = self.stack.notifier(services::DONE)?;
+        if self.wait_for_run()?.is_none() {
+            return Ok(EndReason::Finished);
+        }
+        loop {
+            let woken = ports::wait_events(&tick, Duration::from_millis(20))?;
+            if woken != 0 {
+                if let Some(s) = ports::latest(sensors)? {
+                    // In simulated time a cycle belongs to this tick's sample: there is no
+                    // older one to hold.
+                    if let Err(why) = s.check() {
+                        return Err(RoleError::Refused(format!(
+                            "the sensor sample of tick {}: {why}",
+                            s.header.tick
+                        )));
+                    }
+                    let faults = self.fault_step(s.t)?;
+                    if faults.exit {
+                        return Ok(EndReason::InjectedExit);
+                    }
+                    let mut io = CycleIo::new(
+                        &mut self.timers,
+                        &mut self.stats.rejected_inputs,
+                        name,
+                        faults,
+                    );
+                    cycle(&s, &mut io)?;
+                    self.stats.cycles += 1;
+                }
+                ports::notify(&done, done_id(self.role))?;
+            }
+            if let Some(c) = self.told_to_stop()? {
+                return Ok(end_of(c));
+            }
+            if let Err(e) = self.check_supervisor(crate::clock::monotonic_ns()) {
+                return Err(self.supervisor_lost(e));
+            }
+        }
+    }
+
+    fn realtime_cycles(
+        &mut self,
+        name: &str,
+        rt_settings: &RoleRealtime,
+        period_ns: u64,
+        sensors: &Sub<SensorSample>,
+        cycle: &mut impl FnMut(&SensorSample, &mut CycleIo) -> Result<(), RoleError>,
+    ) -> Result<EndReason, RoleError> {
+        self.apply_realtime(rt_settings)?;
+        let Some(go) = self.wait_for_run()? else {
+            return Ok(EndReason::Finished);
+        };
+        let phase = (rt_settings.phase_us * 1e3) as u64;
+        let margin = (rt_settings.margin_us * 1e3) as u64;
+        let mut timer =
+            crate::Periodic::new(go.epoch_ns, phase, period_ns, rt_settings.wait, margin);
+        let stats_every = (1_000_000_000 / period_ns).max(1);
+        let mut held = None;
+        loop {
+            let wake = timer.wait();
+            self.stats.skipped += wake.skipped;
+            self.timers.wake(wake.deadline_ns, wake.woke_ns);
+            let t_s = wake.woke_ns.saturating_sub(go.epoch_ns) as f64 * 1e-9;
+            let faults = self.fault_step(t_s)?;
+            if faults.exit {
+                return Ok(EndReason::InjectedExit);
+            }
+            // Zero-order hold: the newest sample, or the previous one if none arrived since
+            // the last wake; the law steps every period either way.
+            let mut io = CycleIo::new(
+                &mut self.timers,
+                &mut self.stats.rejected_inputs,
+                name,
+                faults,
+            );
+            if let Some(s) = ports::latest(sensors)? {
+                let taken = crate::clock::monotonic_ns();
+                io.timers
+                    .record(hist::HOP_SENSORS, taken.saturating_sub(s.header.stamp_ns));
+                if io.accept("sensors", &s) {
+                    held = Some(s);
+                }
+            }
+            if let Some(s) = held {
+                cycle(&s, &mut io)?;
+                io.timers
+                    .record(hist::COMPUTE, crate::clock::monotonic_ns() - wake.woke_ns);
+            }
+            self.stats.cycles += 1;
+            if crate::clock::monotonic_ns() > wake.deadline_ns + period_ns {
+                self.stats.deadline_misses += 1;
+            }
+            if let Some(c) = self.told_to_stop()? {
+                return Ok(end_of(c));
+            }
+            if let Err(e) = self.check_supervisor(wake.woke_ns) {
+                return Err(self.supervisor_lost(e));
+            }
+            if self.stats.cycles.is_multiple_of(stats_every) {
+                self.send_stats(false)?;
+            }
+        }
+    }
+}
+
+/// How a loop ends on a control command.
+fn end_of(c: ControlCommand) -> EndReason {
+    match c {
+        ControlCommand::SafeState => EndReason::SafeState,
+        _ => EndReason::Finished,
+    }
+}
+
+/// An upstream input of a role. In lockstep it follows the schedule's visibility rule (an
+/// output computed at tick j by a producer of period p is used from tick j + p on); in real
+/// time it is simply the newest sample received.
+pub struct Upstream<T: Copy + Debug + ZeroCopySend + 'static> {
+    service: &'static str,
+    sub: Sub<T>,
+    mailbox: crate::Mailbox<T>,
+    period: u64,
+    lockstep: bool,
+    newest: Option<T>,
+}
+
+impl<T> Upstream<T>
+where
+    T: Copy + Debug + ZeroCopySend + WithHeader + Validate + 'static,
+{
+    /// Subscribes to `service`, produced by a role of period `period` base ticks.
+    pub fn new(p: &RoleProcess, service: &'static str, period: u64) -> Result<Self, RoleError> {
+        Ok(Self {
+            service,
+            sub: p.stack.subscriber::<T>(service)?,
+            mailbox: crate::Mailbox::new(),
+            period,
+            lockstep: p.args.clock == ClockKind::Lockstep,
+            newest: None,
+        })
+    }
+
+    /// The input to use at base tick `k`; in real time each new sample's hop latency goes
+    /// into `io`'s timers. A sample that fails its check is not used (the previous one holds)
+    /// and is counted.
+    #[inline]
+    pub fn at(&mut self, k: u64, io: &mut CycleIo) -> Result<Option<T>, RoleError> {
+        let (mailbox, newest, period, lockstep, service) = (
+            &mut self.mailbox,
+            &mut self.newest,
+            self.period,
+            self.lockstep,
+            self.service,
+        );
+        ports::drain(&self.sub, |m| {
+            if !io.accept(service, m) {
+                return;
+            }
+            let timers = &mut *io.timers;
+            if lockstep {
+                mailbox.post(m.header().tick, period, *m);
+            } else {
+                let taken = crate::clock::monotonic_ns();
+                timers.record(
+                    hist::HOP_UPSTREAM,
+                    taken.saturating_sub(m.header().stamp_ns),
+                );
+                *newest = Some(*m);
+            }
+        })?;
+        Ok(if lockstep {
+            mailbox.at(k).copied()
+        } else {
+            *newest
+        })
+    }
+}
