@@ -33,7 +33,7 @@ pub struct SupervisionParams {
 impl Default for SupervisionParams {
     fn default() -> Self {
         Self {
-            hang_ms: 50.0,
+            hang_ms: 200.0,
             lockstep_stall_ms: 2000.0,
             poll_ms: 5.0,
             heartbeat_ms: 50.0,

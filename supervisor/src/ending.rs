@@ -105,8 +105,11 @@ pub struct FaultRecord {
 /// How closely each role was watched.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Supervision {
-    /// Per role: longest silence seen, and longest that counted against it (ms).
-    pub silence_ms: Vec<(String, f64, f64)>,
+    /// Per role: longest silence seen, longest that counted against it, longest runqueue
+    /// wait within a silence (ms).
+    pub silence_ms: Vec<(String, f64, f64, f64)>,
+    /// Per role: resident set size at the start of the run and at its end (kB).
+    pub rss_kb: Vec<(String, u64, u64)>,
     /// Monitor polls late by more than the evidence gap (the supervisor itself paused).
     pub pauses: u64,
     /// Longest gap between two monitor polls (ms).

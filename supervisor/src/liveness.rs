@@ -45,6 +45,12 @@ struct Track {
     max_silence: u64,
     /// Largest credited silence seen at a poll (ns).
     max_credited: u64,
+    /// The role's runqueue wait at the previous reading (ns).
+    run_delay: Option<u64>,
+    /// Runqueue wait since `since`, not held against it (ns).
+    starved: u64,
+    /// Largest runqueue wait within one silence (ns).
+    max_starved: u64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -60,6 +66,8 @@ pub struct SilenceFigures {
     pub max_silence_ns: u64,
     /// Longest silence that counted against the role.
     pub max_credited_ns: u64,
+    /// Longest runqueue wait within one silence (starved by another task on its CPU).
+    pub max_starved_ns: u64,
 }
 
 /// The liveness judgement of a run's roles.
@@ -84,6 +92,9 @@ impl Liveness {
             cpu: None,
             max_silence: 0,
             max_credited: 0,
+            run_delay: None,
+            starved: 0,
+            max_starved: 0,
         };
         Self {
             bounds,
@@ -111,6 +122,20 @@ impl Liveness {
         let t = &mut self.roles[r];
         t.since = t.since.max(now);
         t.credited = 0;
+        t.starved = 0;
+        t.run_delay = None;
+    }
+
+    /// The kernel's count of the time role `r` spent runnable but not running (its
+    /// runqueue wait, ns). What grew since the previous reading is time the role was
+    /// starved by another task on its CPU: its silence then is not its own.
+    pub fn run_delay(&mut self, r: usize, total_ns: u64) {
+        let t = &mut self.roles[r];
+        if let Some(prev) = t.run_delay {
+            t.starved += total_ns.saturating_sub(prev);
+            t.max_starved = t.max_starved.max(t.starved);
+        }
+        t.run_delay = Some(total_ns);
     }
 
     /// Silence of role `r` at `now` (ns).
@@ -141,7 +166,7 @@ impl Liveness {
         for t in &mut self.roles {
             let silence = now.saturating_sub(t.since);
             t.max_silence = t.max_silence.max(silence);
-            t.max_credited = t.max_credited.max(t.credited);
+            t.max_credited = t.max_credited.max(t.credited.saturating_sub(t.starved));
         }
     }
 
@@ -185,7 +210,8 @@ impl Liveness {
             return None;
         }
         let needed = self.bounds.hang_ns.saturating_sub(self.bounds.suspect_ns);
-        (stopped || self.roles[r].credited >= needed).then_some(silence)
+        let t = &self.roles[r];
+        (stopped || t.credited.saturating_sub(t.starved) >= needed).then_some(silence)
     }
 
     /// The silence figures of role `r`.
@@ -193,6 +219,7 @@ impl Liveness {
         SilenceFigures {
             max_silence_ns: self.roles[r].max_silence,
             max_credited_ns: self.roles[r].max_credited,
+            max_starved_ns: self.roles[r].max_starved,
         }
     }
 }
@@ -293,6 +320,24 @@ mod tests {
         assert_eq!(w.pauses, 1);
         w.progress(0, 80 * MS);
         assert!(run(&mut w, 85 * MS, 300 * MS, 4, |_| true, false).is_none());
+    }
+
+    #[test]
+    fn a_role_starved_by_another_task_is_not_hung() {
+        let mut w = watch();
+        let mut t = 0;
+        while t <= 400 * MS {
+            if t < 100 * MS {
+                w.progress(0, t);
+            }
+            w.poll(t);
+            w.cpu_counters(t, &[t / (4 * MS)]);
+            // Runnable all along from 100 ms on: the runqueue wait grows with the time.
+            w.run_delay(0, t.saturating_sub(100 * MS));
+            assert!(w.hung(0, t, false).is_none(), "blamed at {t}");
+            t += 5 * MS;
+        }
+        assert!(w.figures(0).max_starved_ns >= 290 * MS);
     }
 
     #[test]

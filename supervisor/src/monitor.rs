@@ -20,6 +20,8 @@ use std::time::{Duration, Instant};
 
 /// How often an external role's iceoryx2 node is checked while it publishes.
 const NODE_CHECK_NS: u64 = 200_000_000;
+/// How often the roles' resident set sizes are read.
+const RSS_CHECK_NS: u64 = 1_000_000_000;
 
 /// A fault the supervisor performs, or records for a role that performs it.
 struct Planned {
@@ -46,6 +48,9 @@ pub struct Monitor<'a> {
     scheduling: String,
     /// Trajectory time of each role's last progress (s).
     last_progress_t: Vec<f64>,
+    /// Each role's RSS (kB): the first reading of the run and the newest.
+    rss_kb: Vec<Option<(u64, u64)>>,
+    next_rss: u64,
     begun: Instant,
 }
 
@@ -84,6 +89,8 @@ impl<'a> Monitor<'a> {
             next_node_check: 0,
             scheduling: "default policy".into(),
             last_progress_t: vec![0.0; run.roles.len()],
+            rss_kb: vec![None; run.roles.len()],
+            next_rss: epoch_ns,
             begun: Instant::now(),
         }
     }
@@ -173,6 +180,15 @@ impl<'a> Monitor<'a> {
         self.perform_faults(now, ports, roles, stats);
         if now < self.epoch_ns || self.plant_finishing(ports, stats) {
             return None;
+        }
+        if now >= self.next_rss {
+            self.next_rss = now + RSS_CHECK_NS;
+            for (i, r) in roles.iter().enumerate() {
+                if let Some(kb) = r.pid().and_then(procfs::rss_kb) {
+                    let first = self.rss_kb[i].map_or(kb, |(f, _)| f);
+                    self.rss_kb[i] = Some((first, kb));
+                }
+            }
         }
         let judged = match self.run.clock {
             ClockKind::Realtime => self.judge_realtime(now, &fresh, ports, roles),
@@ -378,9 +394,14 @@ impl<'a> Monitor<'a> {
             if self.live.silence(i, now) < self.live.bounds().suspect_ns {
                 continue;
             }
-            if let Some(st) = r.pid().and_then(procfs::proc_stat) {
-                self.live.set_cpu(i, Some(st.cpu));
-                states[i] = Some(st.state);
+            if let Some(pid) = r.pid() {
+                if let Some(st) = procfs::proc_stat(pid) {
+                    self.live.set_cpu(i, Some(st.cpu));
+                    states[i] = Some(st.state);
+                }
+                if let Some(d) = procfs::run_delay_ns(pid) {
+                    self.live.run_delay(i, d);
+                }
             }
         }
         if self.cpu.read() {
@@ -556,6 +577,7 @@ impl<'a> Monitor<'a> {
                         r.name.to_owned(),
                         ms(f.max_silence_ns),
                         ms(f.max_credited_ns),
+                        ms(f.max_starved_ns),
                     )
                 })
                 .collect(),
@@ -565,11 +587,20 @@ impl<'a> Monitor<'a> {
                     "stack".to_owned(),
                     ms(f.max_silence_ns),
                     ms(f.max_credited_ns),
+                    0.0,
                 )]
             }
         };
+        let rss_kb = self
+            .run
+            .roles
+            .iter()
+            .zip(&self.rss_kb)
+            .filter_map(|(r, v)| v.map(|(a, b)| (r.name.to_owned(), a, b)))
+            .collect();
         Supervision {
             silence_ms,
+            rss_kb,
             pauses: self.live.pauses,
             max_pause_ms: ms(self.live.max_pause_ns),
             scheduling: self.scheduling.clone(),

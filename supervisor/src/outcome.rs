@@ -119,12 +119,26 @@ pub fn supervision_report(config: &Config, result: &RunResult) -> SupervisionRep
         silence_ms: s
             .silence_ms
             .iter()
-            .map(|(name, max, counted)| {
+            .map(|(name, max, counted, starved)| {
                 (
                     name.clone(),
                     Silence {
                         max: *max,
                         counted: *counted,
+                        starved: *starved,
+                    },
+                )
+            })
+            .collect(),
+        rss_kb: s
+            .rss_kb
+            .iter()
+            .map(|(name, start, end)| {
+                (
+                    name.clone(),
+                    crate::report::Rss {
+                        start: *start,
+                        end: *end,
                     },
                 )
             })

@@ -85,6 +85,20 @@ fn parse_proc_stat(text: &str) -> Option<ProcStat> {
     })
 }
 
+/// Resident set size of process `pid` (kB), from /proc/PID/status.
+pub fn rss_kb(pid: u32) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = text.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// Nanoseconds process `pid`'s main thread spent waiting on a runqueue, runnable but not
+/// running (/proc/PID/schedstat, field 2); None if it is gone.
+pub fn run_delay_ns(pid: u32) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/schedstat")).ok()?;
+    text.split_whitespace().nth(1)?.parse().ok()
+}
+
 /// Per-CPU activity counters: a value per CPU that changes while that CPU runs, idle or
 /// not. It sums the CPU's /proc/stat times (10 ms resolution, idle time included: the kernel
 /// accounts a tickless idle period as it goes) and its local timer interrupts from

@@ -107,6 +107,9 @@ pub struct SupervisionReport {
     /// Per role (lockstep: `stack`): longest silence seen and longest that counted against
     /// it, the rest being host stalls of its CPU or pauses of the supervisor (ms).
     pub silence_ms: std::collections::BTreeMap<String, Silence>,
+    /// Per role: resident set size at the start of the run and at its end (kB), read once a
+    /// second from /proc.
+    pub rss_kb: std::collections::BTreeMap<String, Rss>,
     /// Monitor polls that came late enough to count as a pause of the supervisor.
     pub supervisor_pauses: u64,
     /// Longest gap between two monitor polls (ms).
@@ -116,6 +119,15 @@ pub struct SupervisionReport {
     pub epoch_ns: Option<u64>,
 }
 
+/// Resident set size of a role (kB).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Rss {
+    /// At the start of the run.
+    pub start: u64,
+    /// At its end.
+    pub end: u64,
+}
+
 /// Longest silences of one role (ms).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Silence {
@@ -123,6 +135,9 @@ pub struct Silence {
     pub max: f64,
     /// Longest silence that counted against the role.
     pub counted: f64,
+    /// Longest time within a silence that the role was runnable but not running (starved
+    /// by another task on its CPU), not counted against it.
+    pub starved: f64,
 }
 
 /// Loop rates a case ran at (Hz).

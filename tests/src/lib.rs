@@ -64,6 +64,120 @@ pub fn wait_child(
     status.expect("finished")
 }
 
+/// A supervisor started in the background, its stderr read line by line by a thread (so that
+/// it never blocks on a full pipe); killed and reaped if the test fails before it ends.
+pub struct Supervised {
+    child: std::process::Child,
+    lines: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+    reader: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Supervised {
+    /// Starts `supervisor ARGS`.
+    pub fn start(args: &[&str]) -> Self {
+        let mut child = Command::new(bin("supervisor"))
+            .args(args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("supervisor starts");
+        let pipe = child.stderr.take().expect("piped stderr");
+        let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let sink = std::sync::Arc::clone(&lines);
+        let reader = std::thread::spawn(move || {
+            use std::io::BufRead;
+            for line in std::io::BufReader::new(pipe).lines().map_while(Result::ok) {
+                sink.lock().expect("lines").push(line);
+            }
+        });
+        Self {
+            child,
+            lines,
+            reader: Some(reader),
+        }
+    }
+
+    /// The supervisor's pid.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// What it wrote on stderr so far.
+    pub fn stderr(&self) -> String {
+        self.lines.lock().expect("lines").join("\n")
+    }
+
+    /// Waits (bounded) until a stderr line contains `needle`.
+    pub fn wait_for_line(&mut self, needle: &str, limit: std::time::Duration) {
+        let lines = std::sync::Arc::clone(&self.lines);
+        let child = &mut self.child;
+        wait_until(
+            &format!("'{needle}' on the supervisor's stderr"),
+            limit,
+            || {
+                if lines
+                    .lock()
+                    .expect("lines")
+                    .iter()
+                    .any(|l| l.contains(needle))
+                {
+                    return true;
+                }
+                if let Ok(Some(s)) = child.try_wait() {
+                    panic!(
+                        "the supervisor ended ({s}) before '{needle}': {}",
+                        lines.lock().expect("lines").join("\n")
+                    );
+                }
+                false
+            },
+        );
+    }
+
+    /// Waits (bounded) until the supervisor has handed out the epoch: the roles run.
+    pub fn wait_running(&mut self) {
+        self.wait_for_line("running (", std::time::Duration::from_secs(60));
+    }
+
+    /// Sends `sig` to the supervisor.
+    pub fn signal(&self, sig: i32) {
+        signal(self.pid(), sig);
+    }
+
+    /// Waits for the supervisor (bounded); returns its exit status and stderr.
+    pub fn finish(mut self, limit: std::time::Duration) -> (std::process::ExitStatus, String) {
+        let status = wait_child(&mut self.child, limit);
+        if let Some(r) = self.reader.take() {
+            let _ = r.join();
+        }
+        (status, self.stderr())
+    }
+}
+
+impl Drop for Supervised {
+    fn drop(&mut self) {
+        if self.child.try_wait().ok().flatten().is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Sends signal `sig` to process `pid`, as `kill -SIG pid` from a shell would.
+pub fn signal(pid: u32, sig: i32) {
+    // SAFETY: kill takes a pid and a signal number; a wrong pid only fails.
+    unsafe { libc::kill(pid as libc::pid_t, sig) };
+}
+
+/// The pid of role `role` (its executable's name) of stack `id`, if it runs.
+pub fn role_pid(id: &str, role: &str) -> Option<u32> {
+    let exe = format!("/{role} ");
+    processes_mentioning(id)
+        .into_iter()
+        .find(|(_, c)| c.contains(&exe) && c.contains("--stack-id"))
+        .map(|(p, _)| p)
+}
+
 /// A scratch directory under the system temp dir, removed on drop.
 pub struct Scratch(PathBuf);
 

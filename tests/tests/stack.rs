@@ -2,8 +2,9 @@
 //! completes with every role cycling, a dying role puts the plant in its safe state, and
 //! nothing (process or iceoryx2 file) is left behind.
 
-use fjstack_tests::{assert_clean, processes_mentioning, read_json, stack_id, supervisor, Scratch};
-use std::process::{Command, Stdio};
+use fjstack_tests::{
+    assert_clean, read_json, role_pid, signal, stack_id, supervisor, Scratch, Supervised,
+};
 use std::time::Duration;
 
 /// The stacks of these tests would compete for the two CPUs; run them one at a time.
@@ -196,93 +197,96 @@ fn realtime_run_completes_and_cleans_up() {
     assert_clean(&id);
 }
 
-/// Starts a 20-s real-time run of `controller` in the background and waits until the
-/// process of `role` is up; returns the supervisor and that role's pid.
-fn start_long_run(controller: &str, out: &str, id: &str, role: &str) -> (std::process::Child, u32) {
-    let mut sup = Command::new(fjstack_tests::bin("supervisor"))
-        .args([
-            "run",
-            "--clock",
-            "realtime",
-            "--controller",
-            controller,
-            "--duration",
-            "20",
-            "--out",
-            out,
-            "--stack-id",
-            id,
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let needle = format!("{role} ");
-    for _ in 0..1000 {
-        if let Some((pid, _)) = processes_mentioning(id)
-            .into_iter()
-            .find(|(_, c)| c.contains(&needle))
-        {
-            // Let the run get going.
-            std::thread::sleep(Duration::from_millis(500));
-            return (sup, pid);
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    // SAFETY: SIGINT to our own child, which then stops its stack cleanly.
-    unsafe { libc_kill(sup.id() as i32, 2) };
-    let _ = sup.wait();
-    panic!("{role} never started");
+/// Starts a 20-s real-time run of `controller` in the background and waits until it runs.
+fn start_long_run(controller: &str, out: &str, id: &str) -> Supervised {
+    let mut sup = Supervised::start(&[
+        "run",
+        "--clock",
+        "realtime",
+        "--controller",
+        controller,
+        "--duration",
+        "20",
+        "--out",
+        out,
+        "--stack-id",
+        id,
+    ]);
+    sup.wait_running();
+    sup
 }
 
-/// Killing a role mid-run ends the run with exit code 3, a message naming the role, the
-/// plant in its safe state, and no process or file left.
+/// Killing a role mid-run ends the run with exit code 3, a message and a report naming the
+/// role and how it died, the plant in its safe state, and no process or file left.
 #[test]
 fn dead_role_puts_the_stack_in_safe_state() {
     let _serial = serial();
     let dir = Scratch::new("kill");
     let id = stack_id("kill");
-    let (sup, victim) = start_long_run("spa", &dir.arg("out"), &id, "current-loop");
-    // SAFETY: sending a signal to a pid we found.
-    unsafe { libc_kill(victim as i32, 9) };
-    let output = sup.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(3), "{err}");
+    let sup = start_long_run("spa", &dir.arg("out"), &id);
+    std::thread::sleep(Duration::from_millis(300));
+    signal(role_pid(&id, "current-loop").expect("current loop runs"), 9);
+    let (status, err) = sup.finish(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(3), "{err}");
     assert!(
-        err.contains("current-loop") && err.contains("safe state"),
+        err.contains("error: current-loop killed") && err.contains("safe state"),
         "{err}"
     );
-    assert_clean(&id);
-}
-
-extern "C" {
-    #[link_name = "kill"]
-    fn libc_kill(pid: i32, sig: i32) -> i32;
-}
-
-/// Ctrl-C (SIGINT to the supervisor) stops the stack cleanly: exit code 130, a report of what
-/// ran, and nothing left behind.
-#[test]
-fn interrupt_stops_cleanly_and_still_reports() {
-    let _serial = serial();
-    let dir = Scratch::new("sigint");
-    let id = stack_id("sigint");
-    let (sup, _) = start_long_run("erf", &dir.arg("out"), &id, "plant");
-    std::thread::sleep(Duration::from_millis(1000));
-    // SAFETY: sending a signal to our own child.
-    unsafe { libc_kill(sup.id() as i32, 2) };
-    let output = sup.wait_with_output().unwrap();
-    assert_eq!(
-        output.status.code(),
-        Some(130),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
     let r = read_json(&dir.path().join("out/report.json"));
-    let t_end = r["cases"][0]["tracking"]["t_end_s"].as_f64().unwrap();
-    assert!(t_end > 0.0 && t_end < 20.0, "{t_end}");
-    assert!(r["cases"][0]["timing"]["roles"]["plant"]["cycles"].as_u64() > Some(0));
+    fjstack_tests::assert_valid_report(&r);
+    let e = &r["ending"];
+    assert_eq!(
+        (
+            e["state"].as_str(),
+            e["role"].as_str(),
+            e["cause"].as_str(),
+            e["signal"].as_i64()
+        ),
+        (
+            Some("failed"),
+            Some("current-loop"),
+            Some("killed"),
+            Some(9)
+        ),
+        "{e}"
+    );
+    // The plant opened its switches on the safe-state command, after the supervisor knew.
+    assert!(
+        e["safe_state_t_s"].as_f64() >= e["detected_t_s"].as_f64(),
+        "{e}"
+    );
+    assert!(e["switches_open_t_s"].as_f64().is_some(), "{e}");
+    assert_eq!(
+        r["cases"][0]["timing"]["roles"]["current-loop"]["final_sample"],
+        false
+    );
     assert_clean(&id);
+}
+
+/// Ctrl-C (SIGINT to the supervisor), a closed terminal (SIGHUP) and Ctrl-Z (SIGTSTP) stop
+/// the stack cleanly: exit code 128 + the signal, a report of what ran and how it ended, and
+/// nothing left behind.
+#[test]
+fn signals_stop_cleanly_and_still_report() {
+    let _serial = serial();
+    let dir = Scratch::new("signals");
+    for (sig, name) in [(2, "SIGINT"), (1, "SIGHUP"), (20, "SIGTSTP")] {
+        let id = stack_id(&format!("sig{sig}"));
+        let out = dir.arg(name);
+        let sup = start_long_run("erf", &out, &id);
+        std::thread::sleep(Duration::from_millis(700));
+        sup.signal(sig);
+        let (status, err) = sup.finish(Duration::from_secs(60));
+        assert_eq!(status.code(), Some(128 + sig), "{name}: {err}");
+        let r = read_json(&dir.path().join(name).join("report.json"));
+        fjstack_tests::assert_valid_report(&r);
+        let t_end = r["cases"][0]["tracking"]["t_end_s"].as_f64().unwrap();
+        assert!(t_end > 0.0 && t_end < 20.0, "{t_end}");
+        assert!(r["cases"][0]["timing"]["roles"]["plant"]["cycles"].as_u64() > Some(0));
+        assert_eq!(r["ending"]["state"], "interrupted", "{name}");
+        assert_eq!(r["ending"]["signal"], sig, "{name}");
+        assert_clean(&id);
+    }
 }
 
 #[test]

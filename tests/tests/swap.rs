@@ -186,14 +186,27 @@ fn external_and_configured_roles_speak_the_contract() {
 fn external_role_that_dies_fails_the_run() {
     let dir = Scratch::new("swap-dies");
     let id = stack_id("swap-dies");
-    let (run, mut role) = run_with_external_current_loop(&dir, "out", &id, "4");
-    // A 4-s lockstep run takes longer than this on any machine.
-    std::thread::sleep(Duration::from_millis(300));
+    let (run, mut role) = run_with_external_current_loop(&dir, "out", &id, "60");
+    // The run has begun once the plant publishes: wait for the stats the roles announce
+    // themselves with and for the epoch, then some cycles.
+    let report = dir.path().join("out/report.json");
+    wait_until("the run to begin", Duration::from_secs(60), || {
+        fjstack_tests::processes_mentioning(&id)
+            .iter()
+            .any(|(_, c)| c.contains("/plant "))
+    });
+    std::thread::sleep(Duration::from_millis(1500));
     role.0.kill().expect("kill the external role");
     let _ = role.0.wait();
     let (status, err) = run.finish(Duration::from_secs(60));
     assert_eq!(status.code(), Some(3), "{err}");
-    assert!(err.contains("current-loop"), "{err}");
+    assert!(err.contains("error: current-loop"), "{err}");
+    let r = fjstack_tests::read_json(&report);
+    let e = &r["ending"];
+    assert_eq!(e["role"], "current-loop", "{e}");
+    // Not the attach timeout: the role was there and the run had begun.
+    assert!(e["cause"] == "hung" || e["cause"] == "exited", "{e}");
+    assert!(e["detected_t_s"].as_f64() > Some(0.0), "{e}");
     assert_clean(&id);
 }
 
