@@ -38,7 +38,8 @@ def role_pid(stack_id, role):
                 cmd = f.read().replace(b"\0", b" ").decode(errors="replace")
         except OSError:
             continue
-        if f"/{role} " in cmd and f"--stack-id {stack_id} " in cmd:
+        exe = cmd.split(" ")[0]
+        if exe.rsplit("/", 1)[-1] == role and f"--stack-id {stack_id} " in cmd:
             return int(d)
     return None
 

@@ -169,12 +169,15 @@ pub fn signal(pid: u32, sig: i32) {
     unsafe { libc::kill(pid as libc::pid_t, sig) };
 }
 
-/// The pid of role `role` (its executable's name) of stack `id`, if it runs.
+/// The pid of role `role` of stack `id` (the process whose executable is named `role`), if
+/// it runs.
 pub fn role_pid(id: &str, role: &str) -> Option<u32> {
-    let exe = format!("/{role} ");
     processes_mentioning(id)
         .into_iter()
-        .find(|(_, c)| c.contains(&exe) && c.contains("--stack-id"))
+        .find(|(_, c)| {
+            let exe = c.split(' ').next().unwrap_or("");
+            exe.rsplit('/').next() == Some(role)
+        })
         .map(|(p, _)| p)
 }
 

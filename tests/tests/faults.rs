@@ -22,7 +22,9 @@ fn run(dir: &Scratch, tag: &str, args: &[&str]) -> (Option<i32>, String, Value) 
     all.extend_from_slice(args);
     let (status, err) = Supervised::start(&all).finish(Duration::from_secs(180));
     assert_clean(&id);
-    let r = read_json(&dir.path().join(tag).join("report.json"));
+    let report = dir.path().join(tag).join("report.json");
+    assert!(report.exists(), "no report ({status}): {err}");
+    let r = read_json(&report);
     fjstack_tests::assert_valid_report(&r);
     (status.code(), err, r)
 }
@@ -65,7 +67,7 @@ fn check_failure(r: &Value, role: &str, cause: &str, err: &str) {
 fn injected_faults_fail_the_run_naming_role_and_cause() {
     let _serial = serial();
     let dir = Scratch::new("faults");
-    for (clock, ctrl, fault, role, cause) in [
+    for (n, (clock, ctrl, fault, role, cause)) in [
         (
             "realtime",
             "sme",
@@ -123,8 +125,11 @@ fn injected_faults_fail_the_run_naming_role_and_cause() {
             "torque-loop",
             "hung",
         ),
-    ] {
-        let tag = format!("{clock}-{}", fault.replace([':', '@', '.'], "-"));
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let tag = format!("f{n}");
         let (code, err, r) = run(
             &dir,
             &tag,

@@ -110,6 +110,9 @@ fn realtime_run_completes_and_cleans_up() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r = read_json(&dir.path().join("out/report.json"));
     assert_eq!(r["clock"], "realtime");
+    // A healthy run raises no hang alarm with the default bound.
+    assert_eq!(r["ending"]["state"], "completed", "{}", r["ending"]);
+    assert_eq!(r["supervision"]["hang_ms"], 200.0);
     let roles = &r["cases"][0]["timing"]["roles"];
     for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
         let cycles = roles[role]["cycles"].as_u64().unwrap_or(0);

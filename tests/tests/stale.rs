@@ -55,15 +55,15 @@ fn kill_supervisor_mid_run(dir: &Scratch, id: &str) {
 fn a_killed_supervisor_leaves_nothing_that_clean_or_the_next_run_does_not_remove() {
     let _serial = serial();
     let dir = Scratch::new("stale");
-    let dead = stack_id("dead");
-    kill_supervisor_mid_run(&dir, &dead);
 
-    // A live stack beside it: a long lockstep run.
+    // A live stack: a long lockstep run.
     let live = stack_id("live");
     let mut other = Supervised::start(&[
         "run",
         "--clock",
         "lockstep",
+        "--controller",
+        "sme",
         "--duration",
         "60",
         "--out",
@@ -72,6 +72,10 @@ fn a_killed_supervisor_leaves_nothing_that_clean_or_the_next_run_does_not_remove
         &live,
     ]);
     other.wait_running();
+    // A stack whose supervisor is killed beside it (after the live one started: a starting
+    // run cleans dead stacks itself).
+    let dead = stack_id("dead");
+    kill_supervisor_mid_run(&dir, &dead);
     let live_files = stack_files(&live);
     assert!(!live_files.is_empty());
 
