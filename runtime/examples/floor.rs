@@ -12,11 +12,11 @@ fn main() {
         specs.push(("torque".into(), rt.torque.clone(), 100_000));
         specs.push(("position".into(), rt.position.clone(), 1_000_000));
     }
-    for (n, h) in fjstack_runtime::floor::wakers(&specs, Duration::from_secs(1)) {
-        let h = h.summary();
+    for (n, f) in fjstack_runtime::floor::wakers(&specs, Duration::from_secs(1)) {
+        let h = f.lateness.summary();
         println!(
-            "{n}: p50 {} p99 {} max {} count {}",
-            h.p50, h.p99, h.max, h.count
+            "{n}: p50 {} p99 {} max {} count {}, skipped {} missed {}",
+            h.p50, h.p99, h.max, h.count, f.skipped, f.misses
         );
     }
 }

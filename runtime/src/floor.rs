@@ -9,12 +9,33 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-/// Wake lateness of bare wakers, one thread per `(name, settings, period_ns)`, all running at
-/// once for `duration` (as the roles do). mlockall is left out: it is process-wide.
-pub fn wakers(
-    specs: &[(String, RoleRealtime, u64)],
-    duration: Duration,
-) -> Vec<(String, LatencyHist)> {
+/// What a bare waker achieved: its wake lateness and its deadlines, counted as a role counts
+/// its own, so that a role's misses read as a multiple of what the machine forces.
+#[derive(Debug, Clone, Default)]
+pub struct WakerFloor {
+    /// Actual wake - scheduled deadline (ns).
+    pub lateness: LatencyHist,
+    /// Wake-ups.
+    pub cycles: u64,
+    /// Deadlines passed while the waker was late (it skips them, as a role does).
+    pub skipped: u64,
+    /// Wake-ups after the next deadline: a role doing no work would have missed them.
+    pub misses: u64,
+}
+
+impl WakerFloor {
+    /// Adds `other`'s counts and values.
+    pub fn add(&mut self, other: &WakerFloor) {
+        self.lateness.add(&other.lateness);
+        self.cycles += other.cycles;
+        self.skipped += other.skipped;
+        self.misses += other.misses;
+    }
+}
+
+/// Bare wakers, one thread per `(name, settings, period_ns)`, all running at once for
+/// `duration` (as the roles do). mlockall is left out: it is process-wide.
+pub fn wakers(specs: &[(String, RoleRealtime, u64)], duration: Duration) -> Vec<(String, WakerFloor)> {
     let start = monotonic_ns() + 20_000_000;
     let end = start + duration.as_nanos() as u64;
     std::thread::scope(|s| {
@@ -23,18 +44,23 @@ pub fn wakers(
             .map(|(name, rt, period)| {
                 s.spawn(move || {
                     let _ = crate::rt::apply(rt, false);
-                    let mut h = LatencyHist::new();
+                    let mut f = WakerFloor::default();
                     let margin = (rt.margin_us * 1e3) as u64;
                     let mut p =
                         Periodic::new(start, (rt.phase_us * 1e3) as u64, *period, rt.wait, margin);
                     loop {
                         let w = p.wait();
-                        h.record(w.woke_ns - w.deadline_ns);
+                        f.lateness.record(w.woke_ns - w.deadline_ns);
+                        f.cycles += 1;
+                        f.skipped += w.skipped;
+                        if monotonic_ns() > w.deadline_ns + period {
+                            f.misses += 1;
+                        }
                         if w.woke_ns >= end {
                             break;
                         }
                     }
-                    (name.clone(), h)
+                    (name.clone(), f)
                 })
             })
             .collect();

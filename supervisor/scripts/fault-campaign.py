@@ -97,8 +97,9 @@ def trial(args, role, kind, t_fault, n):
         due = begun + 0.1 + t_fault
         time.sleep(max(0.0, due - time.monotonic()))
         if pid is not None:
-            os.kill(pid, OUTSIDE[kind])
+            # Taken before the signal: this process may lose the CPU right after sending it.
             sent_ns = time.monotonic_ns()
+            os.kill(pid, OUTSIDE[kind])
     stderr += sup.stderr.readlines()
     code = sup.wait(timeout=300)
     procs, files = leftovers(stack_id)

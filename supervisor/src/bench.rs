@@ -185,7 +185,7 @@ pub fn waker_floor(
     config: &Config,
     uses_current_loop: bool,
     duration: Duration,
-) -> BTreeMap<String, LatencyHist> {
+) -> BTreeMap<String, fjstack_runtime::floor::WakerFloor> {
     let rt = &config.realtime;
     let period = |hz: u32| 1_000_000_000 / u64::from(hz);
     let mut specs = vec![
@@ -217,17 +217,29 @@ pub fn waker_floor(
     floor::wakers(&specs, duration).into_iter().collect()
 }
 
-/// The report's view of a floor: waker lateness in us, the handoff in ns.
+/// The report's view of a floor: waker lateness in us and deadlines, the handoff in ns.
 pub fn floor_report(
-    wakers: &BTreeMap<String, LatencyHist>,
+    wakers: &BTreeMap<String, fjstack_runtime::floor::WakerFloor>,
     handoff: &LatencyHist,
 ) -> crate::report::Floor {
     crate::report::Floor {
         waker_lateness_us: wakers
             .iter()
-            .map(|(n, h)| (n.clone(), h.summary().into()))
+            .map(|(n, f)| (n.clone(), f.lateness.summary().into()))
+            .collect(),
+        waker_deadlines: wakers
+            .iter()
+            .map(|(n, f)| (n.clone(), deadlines(f)))
             .collect(),
         handoff_ns: ns(handoff.summary()),
+    }
+}
+
+fn deadlines(f: &fjstack_runtime::floor::WakerFloor) -> crate::report::Deadlines {
+    crate::report::Deadlines {
+        cycles: f.cycles,
+        skipped: f.skipped,
+        misses: f.misses,
     }
 }
 
@@ -237,17 +249,20 @@ pub fn execute(config: &Config, out: &std::path::Path) -> anyhow::Result<String>
     use std::fmt::Write;
     let id = format!("bench{}", std::process::id());
     let bench = run(&id)?;
-    let wakers: BTreeMap<String, Hist> = waker_floor(config, true, Duration::from_secs(1))
-        .into_iter()
-        .map(|(n, h)| (n, h.summary().into()))
+    let floor = waker_floor(config, true, Duration::from_secs(1));
+    let wakers: BTreeMap<String, Hist> = floor
+        .iter()
+        .map(|(n, f)| (n.clone(), f.lateness.summary().into()))
         .collect();
+    let counts: BTreeMap<String, crate::report::Deadlines> =
+        floor.iter().map(|(n, f)| (n.clone(), deadlines(f))).collect();
     let handoff = bench.atomic_hop_ns;
     let report = serde_json::json!({
         "schema": crate::report::SCHEMA,
         "profile": config.profile.name(),
         "clock": "bench",
         "bench": bench,
-        "floor": { "waker_lateness_us": wakers, "handoff_ns": handoff },
+        "floor": { "waker_lateness_us": wakers, "waker_deadlines": counts, "handoff_ns": handoff },
     });
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let path = out.join("report.json");
@@ -279,13 +294,14 @@ pub fn execute(config: &Config, out: &std::path::Path) -> anyhow::Result<String>
     );
     let _ = writeln!(
         s,
-        "bare waker lateness with each role's settings (us)   p50      p99      max"
+        "bare waker with each role's settings, all at once   lateness p50 / p99 / max (us)   skipped  missed  of"
     );
     for (name, h) in &wakers {
+        let c = &counts[name];
         let _ = writeln!(
             s,
-            "  {name:<48} {:>7.1} {:>8.1} {:>8.1}",
-            h.p50, h.p99, h.max
+            "  {name:<48} {:>7.1} {:>8.1} {:>8.1}  {:>8} {:>7} {:>7}",
+            h.p50, h.p99, h.max, c.skipped, c.misses, c.cycles
         );
     }
     Ok(s)

@@ -6,6 +6,7 @@ pub mod child;
 pub mod cli;
 pub mod criteria;
 pub mod ending;
+pub mod feasibility;
 pub mod liveness;
 pub mod monitor;
 pub mod outcome;

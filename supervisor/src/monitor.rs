@@ -16,7 +16,7 @@ use fjstack_runtime::periodic::sleep_until;
 use fjstack_runtime::process::ClockKind;
 use fjstack_runtime::{monotonic_ns, Schedule};
 use std::collections::BTreeMap;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// How often an external role's iceoryx2 node is checked while it publishes.
 const NODE_CHECK_NS: u64 = 200_000_000;
@@ -277,6 +277,8 @@ impl<'a> Monitor<'a> {
                     return Some(f);
                 }
             };
+            // Noticed now, not at the start of the poll.
+            let now = monotonic_ns();
             // Its final statistics were sent before it exited.
             ports.collect(stats);
             let end = stats.get(name).and_then(|s| EndReason::from_wire(s.end));
@@ -284,17 +286,9 @@ impl<'a> Monitor<'a> {
             {
                 return Some(Ending::Completed);
             }
-            // Give the stderr forwarder a moment to take the role's last words.
-            std::thread::sleep(Duration::from_millis(20));
-            let tail = r
-                .child
-                .as_ref()
-                .map(|c| c.stderr_tail())
-                .unwrap_or_default();
-            let mut detail = describe_exit(exit, end);
-            if let Some(last) = tail.last() {
-                detail = format!("{detail}; its last words: {last}");
-            }
+            // The role's last words on stderr are added after the stop: the safe state must
+            // not wait for them.
+            let detail = describe_exit(exit, end);
             let mut f = Ending::Failed(Failure {
                 role: name.to_owned(),
                 cause: Cause::of_exit(exit),
@@ -351,8 +345,9 @@ impl<'a> Monitor<'a> {
                     FaultKind::Kill => libc::SIGKILL,
                     _ => libc::SIGSTOP,
                 };
-                role.signal(sig);
+                // Dated before it is sent: sending may cost this thread the CPU.
                 let at = monotonic_ns();
+                role.signal(sig);
                 p.injected_ns = Some(at);
                 p.injected_t_s = Some(match self.run.clock {
                     ClockKind::Realtime => (at as i64 - self.epoch_ns as i64) as f64 * 1e-9,
@@ -376,11 +371,13 @@ impl<'a> Monitor<'a> {
         ports: &Ports,
         roles: &[Role],
     ) -> Option<Ending> {
-        let t = self.traj_s(now, ports);
         for (i, r) in roles.iter().enumerate() {
-            if fresh[self.output_of(r.spec.role) as usize] {
+            let service = self.output_of(r.spec.role);
+            if fresh[service as usize] {
                 self.live.progress(i, now);
-                self.last_progress_t[i] = t;
+                // When the sample was published, not when this poll saw it.
+                let stamp = ports.outputs.view(service).stamp_ns;
+                self.last_progress_t[i] = (stamp as i64 - self.epoch_ns as i64) as f64 * 1e-9;
             }
         }
         self.live.poll(now);

@@ -40,7 +40,12 @@ pub fn ending_report(result: &RunResult, events: Option<&PlantEvents>) -> Ending
     let safe_ns = result.stats.get("plant").map_or(0, |p| p.safe_state_ns);
     // The inverters opened at the first watchdog trip after the fault (or after the role's
     // last sign of life), or at the safe state, whichever came first.
-    let from = fault_t.or(f.last_progress_t_s);
+    // The role's last valid output bounds the fault from below (a signal is dated when it
+    // was sent, the output by its publish stamp).
+    let from = match (fault_t, f.last_progress_t_s) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
     let trip = from
         .and_then(|t0| events.and_then(|e| e.watchdog_trip_t_s.iter().copied().find(|t| *t >= t0)));
     let open = match (trip, safe_state_t) {

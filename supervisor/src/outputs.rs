@@ -42,6 +42,8 @@ pub struct View {
     pub seq: u64,
     /// Base tick of the newest valid sample.
     pub tick: u64,
+    /// CLOCK_MONOTONIC publish stamp of the newest valid sample (ns; 0 in lockstep).
+    pub stamp_ns: u64,
     /// Trajectory time of the newest valid sensor sample (s; sensors only).
     pub t_s: f64,
     /// Invalid samples seen since the newest valid one.
@@ -58,6 +60,7 @@ impl View {
                 self.valid += 1;
                 self.seq = s.header().seq;
                 self.tick = s.header().tick;
+                self.stamp_ns = s.header().stamp_ns;
                 self.invalid_since = 0;
                 new
             }

@@ -229,6 +229,9 @@ pub struct Timing {
     pub floor: Option<Floor>,
     /// The stack id the run used.
     pub stack_id: String,
+    /// Held or degraded: the innermost loop's deadline misses against its bare waker's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<String>,
 }
 
 /// The machine's floor (DESIGN.md section 4).
@@ -236,8 +239,28 @@ pub struct Timing {
 pub struct Floor {
     /// Wake lateness of a bare periodic waker with each role's period and settings (us).
     pub waker_lateness_us: std::collections::BTreeMap<String, Hist>,
+    /// The same wakers' deadlines: what a role that does no work would miss.
+    pub waker_deadlines: std::collections::BTreeMap<String, Deadlines>,
     /// One-way cross-core shared-memory handoff (ns).
     pub handoff_ns: Hist,
+}
+
+/// A bare waker's deadlines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Deadlines {
+    /// Wake-ups.
+    pub cycles: u64,
+    /// Deadlines passed while it was late.
+    pub skipped: u64,
+    /// Wake-ups after the next deadline.
+    pub misses: u64,
+}
+
+impl Deadlines {
+    /// Misses per deadline of the run (wake-ups plus skipped deadlines).
+    pub fn miss_rate(&self) -> f64 {
+        self.misses as f64 / ((self.cycles + self.skipped) as f64).max(1.0)
+    }
 }
 
 /// Cascade latency: from a sensor sample to the first actuation that used it.

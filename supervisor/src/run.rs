@@ -208,6 +208,20 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         )
     };
     let floor_before = (plan.clock == ClockKind::Realtime).then(measure_floor);
+    // Judge from the floor whether each role's rate can be held here with its settings,
+    // before the stack starts; `realtime.required` turns a warning into a refusal.
+    if let Some((wakers, _)) = &floor_before {
+        let infeasible = crate::feasibility::judge(&plan.config, plan.controller, wakers);
+        for w in &infeasible {
+            eprintln!("supervisor: warning: {w}");
+        }
+        if plan.config.realtime.required && !infeasible.is_empty() {
+            anyhow::bail!(UsageError::Option(format!(
+                "realtime.required: {} role(s) cannot hold their rate on this machine (see the warnings)",
+                infeasible.len()
+            )));
+        }
+    }
     // The supervisor's own wake-ups (monitoring every 5 ms) must not land on the plant's
     // spinning CPU; the roles it starts inherit the mask and then pin themselves.
     let plant_cpu = plan.config.realtime.plant.cpu;
@@ -313,6 +327,9 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         }
         let mut timing = timing(plan, &result.stats);
         timing.floor = floor.clone();
+        if timing.floor.is_some() {
+            timing.verdict = Some(crate::feasibility::verdict(&timing, plan.controller));
+        }
         if let Some(ev) = &events {
             timing.watchdog_trip_t_s = ev.watchdog_trip_t_s.clone();
             timing.plant_lost_s = ev.lost_s;
@@ -435,6 +452,7 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
         phase_us,
         floor: None,
         stack_id: plan.stack_id.clone(),
+        verdict: None,
     }
 }
 

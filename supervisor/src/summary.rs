@@ -45,6 +45,9 @@ pub fn render(report: &Report) -> String {
     for c in &report.cases {
         if let Some(t) = &c.timing {
             render_timing(&mut s, t, c.wall_s);
+            if let Some(v) = &t.verdict {
+                let _ = writeln!(s, "{v}");
+            }
         }
     }
     render_ending(&mut s, report);
@@ -160,6 +163,41 @@ fn render_timing(s: &mut String, t: &crate::report::Timing, wall_s: f64) {
             r.compute_us.p99,
             100.0 * r.cpu_s / wall_s.max(1e-9)
         );
+    }
+    // Deadlines against the bare waker's with the same settings, in the same run.
+    if let Some(f) = &t.floor {
+        for (name, r) in &t.roles {
+            let Some(d) = f.waker_deadlines.get(name) else {
+                continue;
+            };
+            let own = crate::report::Deadlines {
+                cycles: r.cycles,
+                skipped: r.skipped_deadlines,
+                misses: r.deadline_misses,
+            };
+            let ratio = |a: f64, b: f64| {
+                if b > 0.0 {
+                    format!("{:.1}x", a / b)
+                } else if a > 0.0 {
+                    "inf".to_owned()
+                } else {
+                    "1x".to_owned()
+                }
+            };
+            let skip_rate = |d: &crate::report::Deadlines| {
+                d.skipped as f64 / ((d.cycles + d.skipped) as f64).max(1.0)
+            };
+            let _ = writeln!(
+                s,
+                "  {name:<14} missed {:.2}% of deadlines, skipped {:.2}%; bare waker {:.2}% / {:.2}%: misses {} the floor's, skips {}",
+                100.0 * own.miss_rate(),
+                100.0 * skip_rate(&own),
+                100.0 * d.miss_rate(),
+                100.0 * skip_rate(d),
+                ratio(own.miss_rate(), d.miss_rate()),
+                ratio(skip_rate(&own), skip_rate(d)),
+            );
+        }
     }
     let handoff_us = t.floor.as_ref().map(|f| f.handoff_ns.p50 * 1e-3);
     for (name, h) in &t.hops_us {
