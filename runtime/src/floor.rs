@@ -35,7 +35,10 @@ impl WakerFloor {
 
 /// Bare wakers, one thread per `(name, settings, period_ns)`, all running at once for
 /// `duration` (as the roles do). mlockall is left out: it is process-wide.
-pub fn wakers(specs: &[(String, RoleRealtime, u64)], duration: Duration) -> Vec<(String, WakerFloor)> {
+pub fn wakers(
+    specs: &[(String, RoleRealtime, u64)],
+    duration: Duration,
+) -> Vec<(String, WakerFloor)> {
     let start = monotonic_ns() + 20_000_000;
     let end = start + duration.as_nanos() as u64;
     std::thread::scope(|s| {

@@ -254,8 +254,10 @@ pub fn execute(config: &Config, out: &std::path::Path) -> anyhow::Result<String>
         .iter()
         .map(|(n, f)| (n.clone(), f.lateness.summary().into()))
         .collect();
-    let counts: BTreeMap<String, crate::report::Deadlines> =
-        floor.iter().map(|(n, f)| (n.clone(), deadlines(f))).collect();
+    let counts: BTreeMap<String, crate::report::Deadlines> = floor
+        .iter()
+        .map(|(n, f)| (n.clone(), deadlines(f)))
+        .collect();
     let handoff = bench.atomic_hop_ns;
     let report = serde_json::json!({
         "schema": crate::report::SCHEMA,

@@ -143,9 +143,8 @@ impl<'a> Monitor<'a> {
                 break e;
             }
         };
-        if self.run.clock == ClockKind::Realtime {
-            lower_priority();
-        }
+        // The priority stays raised through the stop that follows (the safe state must not
+        // wait behind the roles' real-time priorities); the caller lowers it.
         ending
     }
 
@@ -640,7 +639,8 @@ fn describe_silence(
     )
 }
 
-fn lower_priority() {
+/// Returns the calling thread to the default scheduling policy.
+pub fn lower_priority() {
     let _ = thread_priority::set_thread_priority_and_policy(
         thread_priority::thread_native_id(),
         thread_priority::ThreadPriority::Crossplatform(0u8.try_into().expect("0")),

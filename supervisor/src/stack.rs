@@ -245,11 +245,14 @@ impl StackRun<'_> {
             ControlCommand::Stop
         };
         self.stop(&mut ports, &mut roles, &mut result, cmd);
+        crate::monitor::lower_priority();
         ports.collect(&mut result.stats);
         // What a role that exited said last (its stderr is drained by now).
         if let Ending::Failed(f) = &mut result.ending {
             let child = roles.iter().find(|r| r.spec.name == f.role);
-            let last = child.and_then(|r| r.child.as_ref()).map(|c| c.stderr_tail());
+            let last = child
+                .and_then(|r| r.child.as_ref())
+                .map(|c| c.stderr_tail());
             if let (Some(_), Some(line)) = (f.exit, last.as_ref().and_then(|t| t.last())) {
                 f.detail = format!("{}; its last words: {line}", f.detail);
             }
