@@ -200,9 +200,12 @@ mod tests {
 
     #[test]
     fn this_process_and_the_cpus_are_readable() {
-        // The process's main thread waits for this test's thread: sleeping.
+        // The main thread runs or waits for the test threads; it is neither stopped nor gone.
         let me = proc_stat(std::process::id()).unwrap();
-        assert_eq!(me.state, ProcState::Sleeping);
+        assert!(
+            matches!(me.state, ProcState::Running | ProcState::Sleeping),
+            "{me:?}"
+        );
         let mut a = CpuActivity::new();
         assert!(a.read());
         assert!(!a.counters.is_empty());
