@@ -5,7 +5,6 @@
 
 use fjstack_contract::messages::{hist, Header, RoleId, SwitchCommand};
 use fjstack_plant::PlantRole;
-use fjstack_runtime::monotonic_ns;
 use fjstack_runtime::stats::Timers;
 
 /// Commands that can wait for the next tick: with the paper profile (40 kHz switching, 20 kHz
@@ -121,10 +120,10 @@ impl LivePlant {
         }
     }
 
-    /// Notes a fresh command's arrival (applied by [`Self::apply_pending`]). Records the
+    /// Notes a fresh command's arrival at `now` (ns; applied by [`Self::apply_pending`]). Records the
     /// command's hop and the cascade latency at actuation: the age of the sample behind the
     /// torque setpoint, and of the sample the innermost loop used.
-    pub fn arrive(&mut self, c: SwitchCommand, timers: &mut Timers) {
+    pub fn arrive(&mut self, c: SwitchCommand, now: u64, timers: &mut Timers) {
         let seen = match self.n_pending {
             0 => self.last_seq,
             n => self.pending[n - 1].0.header.seq,
@@ -132,7 +131,6 @@ impl LivePlant {
         if c.header.seq == seen {
             return;
         }
-        let now = monotonic_ns();
         timers.record(hist::HOP_UPSTREAM, now.saturating_sub(c.header.stamp_ns));
         // The first actuation behind each new sample: how long a new measurement takes to
         // reach the inverter through the cascade.
@@ -165,5 +163,91 @@ impl LivePlant {
             self.tripped = false;
         }
         self.n_pending = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fjstack_contract::{Config, Profile};
+    use fjstack_plant::Plant;
+
+    const US: u64 = 1_000;
+    const T0: u64 = 1_000_000_000;
+
+    fn live() -> LivePlant {
+        let c = Config::preset(Profile::Default);
+        let plant = PlantRole::new(Plant::new(c.plant, [0.02, 1.35]));
+        // Watchdog: 2 switching periods of 50 us.
+        LivePlant::new(plant, T0, 12.5e-6, 100 * US)
+    }
+
+    fn cmd(seq: u64, legs: i8) -> SwitchCommand {
+        SwitchCommand {
+            header: Header::new(
+                RoleId::Current,
+                seq,
+                0,
+                Default::default(),
+                Default::default(),
+            ),
+            legs: [[legs, -legs, 0]; 2],
+            _pad: [0; 2],
+            tau_d_in: [0.0; 2],
+            tau_ref: [0.0; 2],
+            i_q_ref: [0.0; 2],
+        }
+    }
+
+    #[test]
+    fn commands_apply_at_their_arrival_and_the_watchdog_opens_after_silence() {
+        let mut l = live();
+        let mut timers = Timers::new();
+        // Unarmed until the first command: a long silence trips nothing.
+        l.integrate_to(T0 + 500 * US);
+        assert_eq!(l.trips, 0);
+        l.arrive(cmd(1, 1), T0 + 510 * US, &mut timers);
+        l.arrive(cmd(1, 1), T0 + 520 * US, &mut timers);
+        l.apply_pending();
+        assert_eq!(
+            l.last_ns,
+            T0 + 510 * US,
+            "integrated to the arrival instant"
+        );
+        assert_eq!(l.in_force.legs[0], [1, -1, 0]);
+        // Fresh commands every 50 us keep it closed.
+        for k in 1..5u64 {
+            l.arrive(cmd(1 + k, 1), T0 + (510 + 50 * k) * US, &mut timers);
+            l.apply_pending();
+            l.integrate_to(T0 + (530 + 50 * k) * US);
+        }
+        assert_eq!(l.trips, 0);
+        // Then silence: the trip comes exactly 100 us after the last command, which came at 710 us.
+        l.integrate_to(T0 + 1_000 * US);
+        assert_eq!(l.trips, 1);
+        assert_eq!(l.trip_ns, vec![T0 + 810 * US]);
+        assert_eq!(l.in_force.legs, [[0; 3]; 2]);
+        // It trips once per silence, and a new command re-arms it.
+        l.integrate_to(T0 + 2_000 * US);
+        assert_eq!(l.trips, 1);
+        l.arrive(cmd(9, -1), T0 + 2_010 * US, &mut timers);
+        l.apply_pending();
+        l.integrate_to(T0 + 2_500 * US);
+        assert_eq!((l.trips, l.trip_ns.len()), (2, 2));
+        assert_eq!(l.trip_ns[1], T0 + 2_110 * US);
+    }
+
+    #[test]
+    fn a_stall_longer_than_the_catch_up_bound_drops_emulated_time() {
+        let mut l = live();
+        let mut timers = Timers::new();
+        l.arrive(cmd(1, 1), T0, &mut timers);
+        l.apply_pending();
+        // A one-second stop of the plant process: 250 ms are emulated, the rest dropped.
+        l.integrate_to(T0 + 1_000_000 * US);
+        assert_eq!(l.last_ns, T0 + 1_000_000 * US);
+        assert_eq!(l.lost_ns, 750_000 * US);
+        assert_eq!(l.trips, 1);
+        assert_eq!(l.trip_ns, vec![T0 + 100 * US]);
     }
 }

@@ -41,7 +41,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
     let end = loop {
         let timers = &mut p.timers;
         let wake = timer.wait_polling(|| match ports::latest(&ports.commands) {
-            Ok(Some(c)) => live.arrive(c, timers),
+            Ok(Some(c)) => live.arrive(c, monotonic_ns(), timers),
             Ok(None) => {}
             Err(e) => port_error = Some(e),
         });
@@ -62,7 +62,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
             break EndReason::InjectedExit;
         }
         if let Some(c) = ports::latest(&ports.commands)? {
-            live.arrive(c, &mut p.timers);
+            live.arrive(c, monotonic_ns(), &mut p.timers);
         }
         live.apply_pending();
         live.integrate_to(monotonic_ns());

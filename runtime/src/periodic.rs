@@ -1,6 +1,7 @@
 //! The periodic waker: deadlines at `epoch + phase + n period` on CLOCK_MONOTONIC, reached by
-//! one of three wait strategies. A cycle that overran its next deadline skips it (late is
-//! late: the loop does not try to catch up).
+//! one of three wait strategies. A deadline passed by more than a period is skipped (late is
+//! late: the loop does not try to catch up); one passed by less, after a cycle that overran it,
+//! is served at once, late.
 
 use crate::clock::monotonic_ns;
 pub use fjstack_contract::realtime::WaitStrategy;

@@ -39,9 +39,29 @@ pub fn apply(s: &RoleRealtime, mlockall: bool) -> Vec<String> {
         // SAFETY: mlockall takes flags only.
         if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
             refused.push(format!("mlockall: {}", std::io::Error::last_os_error()));
+        } else if let Some(limit) = memlock_limit() {
+            // Without CAP_IPC_LOCK a finite RLIMIT_MEMLOCK lets mlockall succeed and later
+            // allocations fail instead.
+            // SAFETY: geteuid takes nothing.
+            if unsafe { libc::geteuid() } != 0 {
+                refused.push(format!(
+                    "mlockall(MCL_FUTURE) under RLIMIT_MEMLOCK = {limit} bytes: memory mapped later may fail to lock"
+                ));
+            }
         }
     }
     refused
+}
+
+/// The finite RLIMIT_MEMLOCK of this process (bytes), None if unlimited.
+fn memlock_limit() -> Option<u64> {
+    let mut r = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit writes into the struct we own.
+    let ok = unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut r) } == 0;
+    (ok && r.rlim_cur != libc::RLIM_INFINITY).then_some(r.rlim_cur)
 }
 
 /// Keeps the calling thread (and the processes it starts later, which inherit the mask) off

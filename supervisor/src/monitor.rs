@@ -156,10 +156,14 @@ impl<'a> Monitor<'a> {
         stats: &mut BTreeMap<String, RoleStats>,
     ) -> Option<Ending> {
         ports.collect(stats);
+        self.note_role_faults(stats);
         if let Some(signal) = signals::received() {
             return Some(Ending::Interrupted { signal });
         }
         if let Some(e) = self.exits(now, ports, roles, stats) {
+            // A role that injected its fault and exited in one go: its statistics came with
+            // the exit.
+            self.note_role_faults(stats);
             return Some(e);
         }
         if now >= self.next_heartbeat {
@@ -176,7 +180,7 @@ impl<'a> Monitor<'a> {
                 return Some(self.failure("supervisor", Cause::Exited, &e.to_string(), now, ports))
             }
         };
-        self.perform_faults(now, ports, roles, stats);
+        self.perform_faults(now, ports, roles);
         if now < self.epoch_ns || self.plant_finishing(ports, stats) {
             return None;
         }
@@ -309,33 +313,37 @@ impl<'a> Monitor<'a> {
         }
     }
 
+    /// Notes when the roles' own faults took effect: their statistics carry the instant.
+    pub fn note_role_faults(&mut self, stats: &BTreeMap<String, RoleStats>) {
+        for p in self
+            .planned
+            .iter_mut()
+            .filter(|p| !p.spec.kind.by_supervisor())
+        {
+            let name = self.run.roles[p.role].name;
+            let f = stats.get(name).map_or(0, |s| s.fault_ns);
+            if f > 0 && p.injected_ns.is_none() {
+                p.injected_ns = Some(f);
+                p.injected_t_s = Some(match self.run.clock {
+                    ClockKind::Realtime => (f as i64 - self.epoch_ns as i64) as f64 * 1e-9,
+                    ClockKind::Lockstep => {
+                        let hz = f64::from(self.schedule.base_hz);
+                        (p.spec.at_s * hz).ceil() / hz
+                    }
+                });
+            }
+        }
+    }
+
     /// Kills or stops the roles whose fault time has come, and continues stopped ones whose
-    /// stop has lasted its duration; notes when the roles' own faults took effect.
-    fn perform_faults(
-        &mut self,
-        now: u64,
-        ports: &Ports,
-        roles: &[Role],
-        stats: &BTreeMap<String, RoleStats>,
-    ) {
+    /// stop has lasted its duration.
+    fn perform_faults(&mut self, now: u64, ports: &Ports, roles: &[Role]) {
         let t = self.traj_s(now, ports);
         let started = now >= self.epoch_ns;
         for i in 0..self.planned.len() {
             let (r, spec) = (self.planned[i].role, self.planned[i].spec);
             let role = &roles[r];
             if !spec.kind.by_supervisor() {
-                // The role's statistics carry the instant it injected the fault.
-                let f = stats.get(role.spec.name).map_or(0, |s| s.fault_ns);
-                if f > 0 && self.planned[i].injected_ns.is_none() {
-                    self.planned[i].injected_ns = Some(f);
-                    self.planned[i].injected_t_s = Some(match self.run.clock {
-                        ClockKind::Realtime => (f as i64 - self.epoch_ns as i64) as f64 * 1e-9,
-                        ClockKind::Lockstep => {
-                            let hz = f64::from(self.schedule.base_hz);
-                            (spec.at_s * hz).ceil() / hz
-                        }
-                    });
-                }
                 continue;
             }
             let p = &mut self.planned[i];

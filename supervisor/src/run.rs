@@ -191,9 +191,29 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         ClockKind::Lockstep => Duration::from_secs_f64(60.0 + plan.config.sim.duration * 300.0),
         ClockKind::Realtime => Duration::from_secs_f64(10.0 + plan.config.sim.duration * 2.0),
     };
-    let _dma = (plan.clock == ClockKind::Realtime && plan.config.realtime.cpu_dma_latency)
+    // A refused setting is said once, not passed over.
+    let _dma = match (plan.clock == ClockKind::Realtime && plan.config.realtime.cpu_dma_latency)
         .then(fjstack_runtime::rt::hold_cpu_dma_latency)
-        .and_then(Result::ok);
+    {
+        Some(Ok(f)) => Some(f),
+        Some(Err(e)) => {
+            eprintln!(
+                "supervisor: cannot hold /dev/cpu_dma_latency at 0 ({e}); going on without it"
+            );
+            None
+        }
+        None => None,
+    };
+    // The handoff floor between the CPUs the hops cross: the plant's and the innermost loop's.
+    let handoff_cpus = {
+        let rt = &plan.config.realtime;
+        let (a, b) = (rt.plant.cpu, rt.current.cpu);
+        if a >= 0 && b >= 0 && a != b {
+            (a as usize, b as usize)
+        } else {
+            (0, 1)
+        }
+    };
     // The floor, in the same run: bare wakers with the roles' settings, then the handoff;
     // half before the stack starts and half after it ends, merged, so that it samples the
     // host's noise around the run rather than in one window.
@@ -204,7 +224,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
                 plan.controller.uses_current_loop(),
                 Duration::from_millis(500),
             ),
-            fjstack_runtime::floor::atomic_handoff((0, 1), 5_000),
+            fjstack_runtime::floor::atomic_handoff(handoff_cpus, 5_000),
         )
     };
     let floor_before = (plan.clock == ClockKind::Realtime).then(measure_floor);

@@ -60,7 +60,12 @@ impl TorqueRole {
         let horizon = config.setpoint.horizon_periods / f64::from(config.rates.position);
         Self {
             law,
-            tracker: SetpointTracker::new(config.setpoint.extrapolate, horizon),
+            tracker: SetpointTracker::new(
+                config.setpoint.extrapolate,
+                horizon,
+                1.0 / f64::from(config.rates.position),
+                config.outer.tau_max,
+            ),
             started: false,
             seq: 0,
         }
