@@ -109,6 +109,14 @@ fn render_ending(s: &mut String, report: &Report) {
         );
     }
     if let Some(sv) = &report.supervision {
+        if let Some(stack) = sv.silence_ms.get("stack") {
+            let _ = writeln!(
+                s,
+                "supervision (lockstep): hang bound {} ms of simulated time; the stack stood still at most {:.1} ms of wall time (stall bound {} ms)",
+                sv.hang_ms, stack.max, sv.lockstep_stall_ms
+            );
+            return;
+        }
         let worst = sv
             .silence_ms
             .iter()
