@@ -39,6 +39,11 @@ pub struct LivePlant {
     pub trip_ns: Vec<u64>,
     /// Emulated time dropped after stalls longer than [`MAX_CATCH_UP_NS`] (ns).
     pub lost_ns: u64,
+    /// Trips the plant caused itself: the next command had been published before the trip
+    /// instant, so the controller was not silent; the plant took it late.
+    pub own_trips: u64,
+    /// Instant of the latest trip (ns).
+    last_trip_ns: u64,
     /// The command in force (its legs opened by a trip), for the recorder.
     pub in_force: SwitchCommand,
     last_origin_ns: u64,
@@ -73,6 +78,8 @@ impl LivePlant {
             trips: 0,
             trip_ns: Vec::with_capacity(TRIP_LOG),
             lost_ns: 0,
+            own_trips: 0,
+            last_trip_ns: 0,
             in_force: open,
             last_origin_ns: 0,
             last_input_ns: 0,
@@ -101,6 +108,7 @@ impl LivePlant {
             self.in_force.legs = [[0; 3]; 2];
             self.tripped = true;
             self.trips += 1;
+            self.last_trip_ns = trip_at;
             if self.trip_ns.len() < self.trip_ns.capacity() {
                 self.trip_ns.push(trip_at);
             }
@@ -156,6 +164,11 @@ impl LivePlant {
         for i in 0..self.n_pending {
             let (c, at) = self.pending[i];
             self.integrate_to(at);
+            // A command stamped before the trip it ends was there in time: the trip was the
+            // plant's own lateness, not the controller's silence.
+            if self.tripped && c.header.stamp_ns > 0 && c.header.stamp_ns < self.last_trip_ns {
+                self.own_trips += 1;
+            }
             self.last_seq = c.header.seq;
             self.plant.command(&c);
             self.in_force = c;
@@ -235,6 +248,30 @@ mod tests {
         l.integrate_to(T0 + 2_500 * US);
         assert_eq!((l.trips, l.trip_ns.len()), (2, 2));
         assert_eq!(l.trip_ns[1], T0 + 2_110 * US);
+    }
+
+    /// A trip whose next command was published before it is the plant's own lateness.
+    #[test]
+    fn trips_the_plant_caused_itself_are_counted_apart() {
+        let mut l = live();
+        let mut timers = Timers::new();
+        l.arrive(cmd(1, 1), T0, &mut timers);
+        l.apply_pending();
+        // The plant looks again only 300 us later: the trip fell at 100 us, but the command
+        // it found was published at 50 us.
+        l.integrate_to(T0 + 300 * US);
+        let mut late = cmd(2, 1);
+        late.header.stamp_ns = T0 + 50 * US;
+        l.arrive(late, T0 + 300 * US, &mut timers);
+        l.apply_pending();
+        assert_eq!((l.trips, l.own_trips), (1, 1));
+        // A real silence: the next command is stamped after the trip.
+        l.integrate_to(T0 + 600 * US);
+        let mut fresh = cmd(3, 1);
+        fresh.header.stamp_ns = T0 + 590 * US;
+        l.arrive(fresh, T0 + 600 * US, &mut timers);
+        l.apply_pending();
+        assert_eq!((l.trips, l.own_trips), (2, 1));
     }
 
     #[test]

@@ -101,6 +101,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         run.events.trip(traj_s(ns));
     }
     run.events.lost_s = live.lost_ns as f64 * 1e-9;
+    run.events.own_trips = live.own_trips;
     live.plant.open_all();
     run.plant = live.plant;
     Ok(end)

@@ -38,6 +38,9 @@ pub struct Events {
     pub safe_state_t_s: Option<f64>,
     /// Emulated time the plant dropped after stalls longer than its catch-up bound (s).
     pub lost_s: f64,
+    /// Watchdog trips the plant caused itself: the command that ended the trip had been
+    /// published before it (the plant was late, the controller was not silent).
+    pub own_trips: u64,
 }
 
 impl Events {
@@ -47,6 +50,7 @@ impl Events {
             watchdog_trip_t_s: Vec::with_capacity(TRIP_LOG),
             safe_state_t_s: None,
             lost_s: 0.0,
+            own_trips: 0,
         }
     }
 

@@ -219,6 +219,10 @@ pub struct Timing {
     /// Trajectory times of the trips (s; the first 100,000).
     #[serde(default)]
     pub watchdog_trip_t_s: Vec<f64>,
+    /// Trips the plant caused itself: the command that ended the trip had been published
+    /// before the trip instant (the plant was late, not the controller silent).
+    #[serde(default)]
+    pub watchdog_trips_plant_late: u64,
     /// Emulated time the plant dropped after stalls longer than its catch-up bound (s).
     #[serde(default)]
     pub plant_lost_s: f64,

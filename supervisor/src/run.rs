@@ -353,6 +353,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         if let Some(ev) = &events {
             timing.watchdog_trip_t_s = ev.watchdog_trip_t_s.clone();
             timing.plant_lost_s = ev.lost_s;
+            timing.watchdog_trips_plant_late = ev.own_trips;
         }
         cases.push(CaseReport {
             controller: plan.controller.name().into(),
@@ -395,6 +396,9 @@ pub struct PlantEvents {
     pub safe_state_t_s: Option<f64>,
     /// Emulated time dropped after long stalls (s).
     pub lost_s: f64,
+    /// Trips the plant caused itself.
+    #[serde(default)]
+    pub own_trips: u64,
 }
 
 /// The report's timing object from the roles' final statistics.
@@ -468,6 +472,7 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
         cascade_latency_us,
         watchdog_trips: stats.get("plant").map_or(0, |p| p.watchdog_trips),
         watchdog_trip_t_s: Vec::new(),
+        watchdog_trips_plant_late: 0,
         plant_lost_s: 0.0,
         phase_us,
         floor: None,

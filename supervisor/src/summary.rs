@@ -134,8 +134,8 @@ fn render_ending(s: &mut String, report: &Report) {
 fn render_timing(s: &mut String, t: &crate::report::Timing, wall_s: f64) {
     let _ = writeln!(
         s,
-        "timing (us; p50 / p99 / max), stack {}, {} watchdog trips:",
-        t.stack_id, t.watchdog_trips
+        "timing (us; p50 / p99 / max), stack {}, {} watchdog trips ({} of them the plant's own lateness):",
+        t.stack_id, t.watchdog_trips, t.watchdog_trips_plant_late
     );
     let _ = writeln!(
         s,
