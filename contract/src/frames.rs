@@ -141,6 +141,21 @@ impl JointLegs {
     }
 }
 
+/// The switch state that makes V = |s|^2 / 2 decrease fastest: leg m gets
+/// u_m = -u0 sign(Omega_m), with Omega = inverse Park of s = (s_d, s_q) at `theta_e`.
+/// sign(0) is taken as +1 (lower switch), so s = 0 gives a zero vector.
+#[inline]
+pub fn sliding_switch(s: Dq, theta_e: f64) -> JointLegs {
+    let omega = inverse_park(s, &PhaseAngles::new(theta_e));
+    JointLegs(omega.0.map(|o| {
+        if o >= 0.0 {
+            LegState::Low
+        } else {
+            LegState::High
+        }
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,6 +16,7 @@ pub mod messages;
 pub mod params;
 pub mod realtime;
 pub mod supervision;
+pub mod trajectory;
 
 pub use config::{Config, ConfigError, Controller, OuterLaw, Profile};
 pub use frames::{Abc, Dq, JointLegs, LegState};

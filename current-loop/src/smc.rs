@@ -1,22 +1,10 @@
 //! Sliding-mode switching on a (d, q) sliding vector.
 
-use fjstack_contract::frames::{inverse_park, Dq, LegState, PhaseAngles};
+pub use fjstack_contract::frames::sliding_switch;
+use fjstack_contract::frames::Dq;
+#[cfg(test)]
+use fjstack_contract::frames::{inverse_park, LegState, PhaseAngles};
 use fjstack_contract::JointLegs;
-
-/// The switch state that makes V = |s|^2 / 2 decrease fastest: leg m gets
-/// u_m = -u0 sign(Omega_m), with Omega = inverse Park of s = (s_d, s_q) at `theta_e`.
-/// sign(0) is taken as +1 (lower switch), so s = 0 gives a zero vector.
-#[inline]
-pub fn sliding_switch(s: Dq, theta_e: f64) -> JointLegs {
-    let omega = inverse_park(s, &PhaseAngles::new(theta_e));
-    JointLegs(omega.0.map(|o| {
-        if o >= 0.0 {
-            LegState::Low
-        } else {
-            LegState::High
-        }
-    }))
-}
 
 /// The current law of eq 5 for one joint: stateless and parameter-free.
 #[derive(Debug, Clone, Copy, Default)]

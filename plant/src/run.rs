@@ -9,8 +9,8 @@ use crate::{lockstep, realtime};
 use fjstack_contract::messages::{
     services, EndReason, RoleId, SensorSample, SwitchCommand, TorqueSetpoint,
 };
+use fjstack_contract::trajectory::Circle;
 use fjstack_plant::{telemetry, Plant, PlantRole, Recorder};
-use fjstack_position_loop::Circle;
 use fjstack_runtime::ports::{Pub, Sub};
 use fjstack_runtime::process::{ClockKind, RoleError, RoleProcess};
 use serde::Serialize;

@@ -5,12 +5,11 @@
 pub mod deadbeat;
 pub mod relay;
 pub mod role;
-pub mod trajectory;
 
 pub use deadbeat::DeadbeatIsm;
+pub use fjstack_contract::trajectory::{Circle, JointReference};
 pub use relay::RelayIsm;
 pub use role::{OuterLoop, PositionRole};
-pub use trajectory::{Circle, JointReference};
 
 /// One sample of the outer law's input.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -2,10 +2,10 @@
 //! MODEL.md 4.5): the torque loop decides the switch states itself, with no current loop.
 
 use crate::{Shaped, TorqueMeasurement};
+use fjstack_contract::frames::sliding_switch;
 use fjstack_contract::frames::Dq;
 use fjstack_contract::params::ErfParams;
 use fjstack_contract::JointLegs;
-use fjstack_current_loop::sliding_switch;
 
 /// ERF for one or both joints (stateless).
 #[derive(Debug, Clone)]

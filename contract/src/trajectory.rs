@@ -1,6 +1,8 @@
-//! The circle of eq 18, its analytic derivatives and the inverse kinematics of eq 19.
+//! The reference trajectory: the circle of eq 18, its analytic derivatives and the inverse
+//! kinematics of eq 19. Part of the contract: the position loop tracks it and a recorder
+//! evaluates it to judge tracking, whichever roles run.
 
-use fjstack_contract::params::TrajectoryParams;
+use crate::params::TrajectoryParams;
 
 /// Joint-space reference at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
