@@ -490,7 +490,7 @@ impl Config {
             c.fail(
                 "supervision.cpu",
                 sv.cpu,
-                "-1 (every CPU but the plant's) or a CPU number".into(),
+                "-1 (every CPU but those of spinning roles) or a CPU number".into(),
             );
         }
         for role in ["plant", "position-loop", "torque-loop", "current-loop"] {

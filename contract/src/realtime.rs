@@ -78,24 +78,25 @@ impl Default for RealtimeParams {
             phase_us,
         };
         Self {
-            // Phase alignment (the way EtherCAT masters shift the sync point), staggered so
-            // that no two loops of CPU 0 are due at once: the plant samples at 0 (and every
-            // 50 us), the innermost loop wakes 10 us later on the fresh sample, the position
-            // loop at 20 us, the torque loop at 40 us once the position loop's output is out
-            // (about 32 us), and the innermost loop's next wake (60 us) takes the torque
-            // loop's output. Measured (4-s SME runs): against waking all three together at
-            // 10 us the innermost loop's wake lateness p50 falls from ~10 us to 0.1 us, with
-            // fewer watchdog trips and equal tracking, for a position-to-actuation latency of
-            // ~62 us p50 instead of ~35 us; the torque loop at 40 us instead of 30 us halves
-            // its lateness p99 (11-12 us against 20 us) and the position loop's compute time
-            // (its 30-us neighbour's timer interrupt no longer lands inside it).
-            plant: role(WaitStrategy::Spin, 0, 1, 0.0),
-            position: role(WaitStrategy::Sleep, 76, 0, 20.0),
-            torque: role(WaitStrategy::Sleep, 75, 0, 40.0),
-            current: RoleRealtime {
-                margin_us: 40.0,
-                ..role(WaitStrategy::Hybrid, 70, 0, 10.0)
+            // Measured on the 2-vCPU development VM (README, "Real-time settings per role"):
+            // the innermost loop owns CPU 1 and spins there at the default policy, alone, so
+            // nothing of the stack preempts it; the plant, the position loop and the torque
+            // loop share CPU 0. The plant sleeps to 25 us before its tick and spins the rest
+            // at FIFO 78, so its samples come on time whatever the loops do; because it dates
+            // every command by its publication stamp, it does not have to watch for them.
+            // Phases (the way EtherCAT masters shift the sync point): the plant samples at 0
+            // and every 50 us; the innermost loop wakes 10 us later on the fresh sample; the
+            // position loop is due at 5 us (its wake-up costs CPU 0 about 20 us, so it runs
+            // at about 25 us on the sample of 0); the torque loop is due at 32 us and runs at
+            // about 52 us on the position loop's fresh output; the innermost loop's wake at
+            // 60 us takes the torque loop's output: about 60 us from sample to actuation.
+            plant: RoleRealtime {
+                margin_us: 25.0,
+                ..role(WaitStrategy::Hybrid, 78, 0, 0.0)
             },
+            position: role(WaitStrategy::Sleep, 76, 0, 5.0),
+            torque: role(WaitStrategy::Sleep, 75, 0, 32.0),
+            current: role(WaitStrategy::Spin, 0, 1, 10.0),
             sensor_rate: 20_000,
             watchdog_periods: 2,
             mlockall: true,

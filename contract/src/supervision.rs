@@ -26,7 +26,8 @@ pub struct SupervisionParams {
     /// SCHED_FIFO priority of the monitor during a real-time run, above every role so that a
     /// role spinning at its own priority cannot starve it; 0 = the default policy.
     pub priority: u8,
-    /// CPU of the monitor during a real-time run; -1 = every CPU but the plant's.
+    /// CPU of the monitor during a real-time run; -1 = every CPU but those of the roles
+    /// that spin (their `wait` is `spin`).
     pub cpu: i32,
 }
 

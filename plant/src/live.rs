@@ -1,7 +1,9 @@
 //! The plant on wall-clock time: it integrates to the present, takes each command at the
-//! instant it arrives, and models the drive's watchdog inside the integration, so that a
-//! stall of the plant process itself (a host stall, RT throttling) is emulated as the drive
-//! would live it.
+//! instant it was published (its `stamp_ns`, the moment a real inverter could have latched it),
+//! and models the drive's watchdog inside the integration on those instants, so that a stall
+//! of the plant process itself (a host stall, a preemption) neither delays the actuation nor
+//! counts as controller silence. The plant may therefore sleep between its ticks and collect
+//! the commands afterwards: the emulated physics is the same as if it had watched.
 
 use fjstack_contract::messages::{hist, Header, RoleId, SwitchCommand};
 use fjstack_plant::PlantRole;
@@ -48,9 +50,10 @@ pub struct LivePlant {
     pub in_force: SwitchCommand,
     last_origin_ns: u64,
     last_input_ns: u64,
-    /// Commands seen while spinning, with their arrival (ns), applied in order at the next
-    /// tick: the emulation acts at each arrival instant, but the integration up to it is not
-    /// done in the spin, where it would make the plant late for its own deadline.
+    /// Commands seen since the last tick, with the instant each takes effect (ns), applied in
+    /// order at the next tick: the emulation acts at each publication instant, but the
+    /// integration up to it is not done in the spin, where it would make the plant late for
+    /// its own deadline.
     pending: [(SwitchCommand, u64); PENDING],
     n_pending: usize,
 }
@@ -128,38 +131,44 @@ impl LivePlant {
         }
     }
 
-    /// Notes a fresh command's arrival at `now` (ns; applied by [`Self::apply_pending`]). Records the
-    /// command's hop and the cascade latency at actuation: the age of the sample behind the
-    /// torque setpoint, and of the sample the innermost loop used.
+    /// Notes a fresh command received at `now` (ns, read after the receive; applied by
+    /// [`Self::apply_pending`]). It takes effect at its publication stamp, or at the state's
+    /// time if the plant has integrated past it already (the plant cannot rewind), never after
+    /// `now`. Records the command's hop to the plant and the cascade latency at actuation: the
+    /// age of the sample behind the torque setpoint, and of the sample the innermost loop used,
+    /// at the instant the command acts.
     pub fn arrive(&mut self, c: SwitchCommand, now: u64, timers: &mut Timers) {
-        let seen = match self.n_pending {
-            0 => self.last_seq,
-            n => self.pending[n - 1].0.header.seq,
+        let (seen, after) = match self.n_pending {
+            0 => (self.last_seq, self.last_ns),
+            n => (self.pending[n - 1].0.header.seq, self.pending[n - 1].1),
         };
         if c.header.seq == seen {
             return;
         }
-        timers.record(hist::HOP_UPSTREAM, now.saturating_sub(c.header.stamp_ns));
+        let stamp = c.header.stamp_ns;
+        let at = if stamp == 0 { now } else { stamp.min(now) }.max(after);
+        timers.record(hist::HOP_UPSTREAM, now.saturating_sub(stamp));
         // The first actuation behind each new sample: how long a new measurement takes to
         // reach the inverter through the cascade.
         let (origin, input) = (c.header.origin.stamp_ns, c.header.input.stamp_ns);
         if origin > 0 && origin != self.last_origin_ns {
-            timers.record(hist::CASCADE_POSITION, now.saturating_sub(origin));
+            timers.record(hist::CASCADE_POSITION, at.saturating_sub(origin));
             self.last_origin_ns = origin;
         }
         if input > 0 && input != self.last_input_ns {
-            timers.record(hist::CASCADE_INNER, now.saturating_sub(input));
+            timers.record(hist::CASCADE_INNER, at.saturating_sub(input));
             self.last_input_ns = input;
         }
         if self.n_pending == PENDING {
             // More commands than a period should see: catch up now rather than drop one.
             self.apply_pending();
         }
-        self.pending[self.n_pending] = (c, now);
+        self.pending[self.n_pending] = (c, at);
         self.n_pending += 1;
     }
 
-    /// Applies the pending commands in order, each at its arrival instant.
+    /// Applies the pending commands in order, each at its instant; the watchdog counts from
+    /// the command's publication, so a plant that took it late does not trip on it.
     pub fn apply_pending(&mut self) {
         for i in 0..self.n_pending {
             let (c, at) = self.pending[i];
@@ -172,7 +181,10 @@ impl LivePlant {
             self.last_seq = c.header.seq;
             self.plant.command(&c);
             self.in_force = c;
-            self.last_cmd_ns = at;
+            self.last_cmd_ns = match c.header.stamp_ns {
+                0 => at,
+                stamp => stamp.min(at),
+            };
             self.tripped = false;
         }
         self.n_pending = 0;
@@ -248,6 +260,53 @@ mod tests {
         l.integrate_to(T0 + 2_500 * US);
         assert_eq!((l.trips, l.trip_ns.len()), (2, 2));
         assert_eq!(l.trip_ns[1], T0 + 2_110 * US);
+    }
+
+    /// A plant that looks only at its tick (it slept, or was preempted) applies each command
+    /// at its publication stamp: no trip from its own lateness, and the actuation is dated by
+    /// the stamp.
+    #[test]
+    fn commands_act_at_their_stamp_whenever_the_plant_sees_them() {
+        let mut l = live();
+        let mut timers = Timers::new();
+        let stamped = |seq, legs, at_us: u64| {
+            let mut c = cmd(seq, legs);
+            c.header.stamp_ns = T0 + at_us * US;
+            c.header.input.stamp_ns = T0 + (at_us - 2) * US;
+            c
+        };
+        l.arrive(stamped(1, 1, 10), T0 + 10 * US, &mut timers);
+        l.apply_pending();
+        l.integrate_to(T0 + 50 * US);
+        // Three commands 50 us apart, all seen only at 190 us: each acts at its stamp and the
+        // 140-us gap in the plant's looking is no silence of the controller.
+        for (k, at) in [(2, 60), (3, 110), (4, 160)] {
+            l.arrive(stamped(k, -1, at), T0 + 190 * US, &mut timers);
+            assert_eq!(l.pending[l.n_pending - 1].1, T0 + at * US);
+        }
+        l.apply_pending();
+        assert_eq!(l.last_ns, T0 + 160 * US, "integrated to the last stamp");
+        l.integrate_to(T0 + 200 * US);
+        assert_eq!((l.trips, l.own_trips), (0, 0));
+        assert_eq!(l.in_force.legs[0], [-1, 1, 0]);
+        // The watchdog counts from the last stamp (160 us), not from when it was seen.
+        l.integrate_to(T0 + 300 * US);
+        assert_eq!(l.trip_ns, vec![T0 + 260 * US]);
+        // A stamp after the receipt (another clock) acts at the receipt; one the plant has
+        // integrated past acts at the state's time.
+        let mut f = stamped(5, 1, 400);
+        f.header.stamp_ns = T0 + 900 * US;
+        l.arrive(f, T0 + 320 * US, &mut timers);
+        assert_eq!(l.pending[0].1, T0 + 320 * US);
+        l.apply_pending();
+        l.arrive(stamped(6, 1, 310), T0 + 330 * US, &mut timers);
+        assert_eq!(l.pending[0].1, T0 + 320 * US, "not before the state's time");
+        // The inner cascade latency is the actuation instant - input stamp: 2 us for the four
+        // commands acting at their stamp, 12 us for the one acting at the state's time.
+        let inner = timers.h[hist::CASCADE_INNER].summary();
+        assert_eq!(inner.count, 6);
+        assert!((1_990..=2_010).contains(&inner.p50), "{inner:?}");
+        assert!((11_990..=12_010).contains(&inner.max), "{inner:?}");
     }
 
     /// A trip whose next command was published before it is the plant's own lateness.

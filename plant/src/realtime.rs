@@ -1,6 +1,8 @@
 //! The plant on wall-clock time: on its own timer it integrates up to the present with the
-//! switch states in force (commands taken at the instant they arrive, see `live.rs`), runs
-//! the inverter watchdog and publishes a sensor sample.
+//! switch states in force (each command taken at the instant it was published, see
+//! `live.rs`), runs the inverter watchdog and publishes a sensor sample. Whatever its wait
+//! (a spin sees commands as they come, a sleep collects them at the tick), the emulated
+//! physics is the same.
 
 use crate::live::LivePlant;
 use crate::lockstep::told;
@@ -40,10 +42,12 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
     let mut port_error = None;
     let end = loop {
         let timers = &mut p.timers;
-        let wake = timer.wait_polling(|| match ports::latest(&ports.commands) {
-            Ok(Some(c)) => live.arrive(c, monotonic_ns(), timers),
-            Ok(None) => {}
-            Err(e) => port_error = Some(e),
+        let wake = timer.wait_polling(|| {
+            if let Err(e) =
+                ports::drain(&ports.commands, |c| live.arrive(*c, monotonic_ns(), timers))
+            {
+                port_error = Some(e);
+            }
         });
         if let Some(e) = port_error.take() {
             return Err(e.into());
@@ -61,9 +65,10 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         if faults.exit {
             break EndReason::InjectedExit;
         }
-        if let Some(c) = ports::latest(&ports.commands)? {
-            live.arrive(c, monotonic_ns(), &mut p.timers);
-        }
+        // The receipt time is read per command: the plant may be preempted inside the drain.
+        ports::drain(&ports.commands, |c| {
+            live.arrive(*c, monotonic_ns(), &mut p.timers)
+        })?;
         live.apply_pending();
         live.integrate_to(monotonic_ns());
         let t = traj_s(live.last_ns);
@@ -82,9 +87,6 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         {
             break EndReason::Diverged;
         }
-        if monotonic_ns() > wake.deadline_ns + period_ns {
-            p.stats.deadline_misses += 1;
-        }
         if let Some(c) = p.told_to_stop()? {
             live.plant.open_all();
             run.plant = live.plant.clone();
@@ -93,6 +95,10 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         p.check_supervisor(wake.woke_ns)?;
         if p.stats.cycles.is_multiple_of(stats_every) {
             p.send_stats(false)?;
+        }
+        // Last, so that the statistics sent once a second count against the deadline too.
+        if monotonic_ns() > wake.deadline_ns + period_ns {
+            p.stats.deadline_misses += 1;
         }
     };
     p.write_hlog("plant", traj_s(live.last_ns))?;

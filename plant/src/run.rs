@@ -20,7 +20,8 @@ use std::path::Path;
 pub struct Ports {
     /// Sensor samples out.
     pub sensors: Pub<SensorSample>,
-    /// Switch commands in (newest only).
+    /// Switch commands in (a few buffered: a plant that sleeps or is preempted between its
+    /// ticks still applies each at its own instant).
     pub commands: Sub<SwitchCommand>,
     /// Torque setpoints in (for the recorder).
     pub setpoints: Sub<TorqueSetpoint>,
@@ -80,7 +81,7 @@ pub fn run() -> Result<(), RoleError> {
         sensors: p.stack.publisher::<SensorSample>(services::SENSORS)?,
         commands: p
             .stack
-            .subscriber_newest::<SwitchCommand>(services::SWITCH_COMMAND)?,
+            .subscriber::<SwitchCommand>(services::SWITCH_COMMAND)?,
         setpoints: p
             .stack
             .subscriber::<TorqueSetpoint>(services::TORQUE_SETPOINT)?,

@@ -229,9 +229,6 @@ impl RoleProcess {
                     .record(hist::COMPUTE, crate::clock::monotonic_ns() - wake.woke_ns);
             }
             self.stats.cycles += 1;
-            if crate::clock::monotonic_ns() > wake.deadline_ns + period_ns {
-                self.stats.deadline_misses += 1;
-            }
             if let Some(c) = self.told_to_stop()? {
                 return Ok(end_of(c));
             }
@@ -240,6 +237,11 @@ impl RoleProcess {
             }
             if self.stats.cycles.is_multiple_of(stats_every) {
                 self.send_stats(false)?;
+            }
+            // Last, so that the cycle's bookkeeping (the statistics sent once a second, a
+            // CPU-time syscall and a publish) counts against its deadline too.
+            if crate::clock::monotonic_ns() > wake.deadline_ns + period_ns {
+                self.stats.deadline_misses += 1;
             }
         }
     }

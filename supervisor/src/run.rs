@@ -242,12 +242,14 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             )));
         }
     }
-    // The supervisor's own wake-ups (monitoring every 5 ms) must not land on the plant's
-    // spinning CPU; the roles it starts inherit the mask and then pin themselves.
-    let plant_cpu = plan.config.realtime.plant.cpu;
-    if plan.clock == ClockKind::Realtime && plant_cpu >= 0 {
-        if let Err(e) = fjstack_runtime::rt::keep_off_cpu(plant_cpu as usize) {
-            eprintln!("supervisor: cannot keep off the plant's CPU {plant_cpu}: {e}");
+    // The supervisor's own wake-ups (monitoring every 5 ms) and threads must not land on a
+    // CPU where a role spins (by default the innermost loop's); the roles it starts inherit
+    // the mask and then pin themselves.
+    if plan.clock == ClockKind::Realtime {
+        for cpu in spinning_cpus(&plan.config.realtime) {
+            if let Err(e) = fjstack_runtime::rt::keep_off_cpu(cpu) {
+                eprintln!("supervisor: cannot keep off CPU {cpu}, where a role spins: {e}");
+            }
         }
     }
     // Stale stacks of crashed runs go first; a live stack is never touched.
@@ -518,4 +520,16 @@ fn latency_plots(
         ],
     )?;
     Ok(())
+}
+
+/// The CPUs a role is pinned to with the `spin` wait: nothing else of ours belongs there.
+fn spinning_cpus(rt: &fjstack_contract::realtime::RealtimeParams) -> Vec<usize> {
+    let mut cpus: Vec<usize> = [&rt.plant, &rt.position, &rt.torque, &rt.current]
+        .into_iter()
+        .filter(|r| r.wait == fjstack_contract::realtime::WaitStrategy::Spin && r.cpu >= 0)
+        .map(|r| r.cpu as usize)
+        .collect();
+    cpus.sort_unstable();
+    cpus.dedup();
+    cpus
 }
