@@ -39,8 +39,13 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
             return Ok(EndReason::InjectedExit);
         }
         let s = run.plant.sample(k, t);
-        CycleIo::new(&mut p.timers, &mut p.stats.rejected_inputs, "plant", faults)
-            .publish(&ports.sensors, s)?;
+        CycleIo::new(
+            &mut p.timers,
+            &mut p.stats.rejected_inputs,
+            &mut p.first_refusal,
+            faults,
+        )
+        .publish(&ports.sensors, s)?;
         let mut expected = 0u8;
         if Schedule::due(k, schedule.position) {
             ports::notify(&wake_position, 0)?;

@@ -73,8 +73,13 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         live.integrate_to(monotonic_ns());
         let t = traj_s(live.last_ns);
         let s = live.plant.sample(wake.n, t);
-        CycleIo::new(&mut p.timers, &mut p.stats.rejected_inputs, "plant", faults)
-            .publish(&ports.sensors, s)?;
+        CycleIo::new(
+            &mut p.timers,
+            &mut p.stats.rejected_inputs,
+            &mut p.first_refusal,
+            faults,
+        )
+        .publish(&ports.sensors, s)?;
         p.timers
             .record(hist::COMPUTE, monotonic_ns() - wake.woke_ns);
         ports::drain(&ports.setpoints, |sp| run.recorder.on_setpoint(sp))?;

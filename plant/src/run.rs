@@ -98,6 +98,12 @@ pub fn run() -> Result<(), RoleError> {
         ClockKind::Lockstep => lockstep::run(&mut p, &ports, &mut run),
         ClockKind::Realtime => realtime::run(&mut p, &ports, &mut run),
     };
+    if p.stats.rejected_inputs > 0 {
+        eprintln!(
+            "plant: refused {} switch command(s) (protocol or leg value): every switch opened each time",
+            p.stats.rejected_inputs
+        );
+    }
     // However the run ended, the inverters are open and what was recorded is written. The
     // supervisor hears first that the plant is done: writing takes a while and the plant is
     // silent meanwhile.
@@ -124,11 +130,9 @@ pub fn run() -> Result<(), RoleError> {
     }
 }
 
-/// Updates the count of refused commands, reporting the first on stderr (a fault path).
+/// Updates the count of refused commands; they are reported when the run ends, not on the
+/// real-time thread.
 pub fn note_refusals(count: &mut u64, now: u64) {
-    if *count == 0 && now > 0 {
-        eprintln!("plant: refused a switch command (protocol or leg value): every switch opened");
-    }
     *count = now;
 }
 

@@ -18,6 +18,15 @@ use std::time::Duration;
 /// The protocol version an injected `garbage` fault writes: no consumer accepts it.
 pub const GARBAGE_PROTOCOL: u32 = 0xDEAD;
 
+/// The first input sample a role refused: which service, and why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Refusal {
+    /// The service the sample came from.
+    pub service: &'static str,
+    /// What was wrong with it.
+    pub why: fjstack_contract::messages::Reject,
+}
+
 /// What a cycle reads and writes besides the law: latency histograms, refused samples, and
 /// the outputs (which an injected fault may silence or corrupt).
 pub struct CycleIo<'a> {
@@ -25,7 +34,8 @@ pub struct CycleIo<'a> {
     pub timers: &'a mut Timers,
     /// Samples refused so far (the role's `rejected_inputs`).
     pub rejected: &'a mut u64,
-    role: &'a str,
+    /// The first refusal, kept for the end of the run.
+    pub first: &'a mut Option<Refusal>,
     silence: bool,
     garbage: bool,
 }
@@ -35,31 +45,26 @@ impl<'a> CycleIo<'a> {
     pub fn new(
         timers: &'a mut Timers,
         rejected: &'a mut u64,
-        role: &'a str,
+        first: &'a mut Option<Refusal>,
         faults: FaultStep,
     ) -> Self {
         Self {
             timers,
             rejected,
-            role,
+            first,
             silence: faults.silence,
             garbage: faults.garbage,
         }
     }
 
     /// Whether `sample` of `service` may be used; a refused one is counted, and the first
-    /// refusal of the process is reported on stderr (a fault path, not the hot path).
-    pub fn accept(&mut self, service: &str, sample: &impl Validate) -> bool {
+    /// is kept to be reported when the role ends (no I/O on the real-time thread).
+    pub fn accept(&mut self, service: &'static str, sample: &impl Validate) -> bool {
         match sample.check() {
             Ok(()) => true,
             Err(why) => {
                 *self.rejected += 1;
-                if *self.rejected == 1 {
-                    eprintln!(
-                        "{}: refused a {service} sample ({why}); holding the last valid one",
-                        self.role
-                    );
-                }
+                self.first.get_or_insert(Refusal { service, why });
                 false
             }
         }
@@ -121,7 +126,7 @@ impl RoleProcess {
         let end = match self.args.clock {
             ClockKind::Lockstep => self.lockstep_cycles(name, sensors, &mut cycle)?,
             ClockKind::Realtime => {
-                self.realtime_cycles(name, rt_settings, period_ns, sensors, &mut cycle)?
+                self.realtime_cycles(rt_settings, period_ns, sensors, &mut cycle)?
             }
         };
         if self.args.clock == ClockKind::Realtime {
@@ -163,7 +168,7 @@ impl RoleProcess {
                     let mut io = CycleIo::new(
                         &mut self.timers,
                         &mut self.stats.rejected_inputs,
-                        name,
+                        &mut self.first_refusal,
                         faults,
                     );
                     cycle(&s, &mut io)?;
@@ -182,7 +187,6 @@ impl RoleProcess {
 
     fn realtime_cycles(
         &mut self,
-        name: &str,
         rt_settings: &RoleRealtime,
         period_ns: u64,
         sensors: &Sub<SensorSample>,
@@ -212,7 +216,7 @@ impl RoleProcess {
             let mut io = CycleIo::new(
                 &mut self.timers,
                 &mut self.stats.rejected_inputs,
-                name,
+                &mut self.first_refusal,
                 faults,
             );
             if let Some(s) = ports::latest(sensors)? {

@@ -115,6 +115,10 @@ pub struct RoleProcess {
     pub timers: Timers,
     /// The faults this role injects into itself.
     pub faults: Faults,
+    /// The first input sample this role refused, reported when it ends: printing on the
+    /// real-time thread could block it on a full stderr pipe.
+    pub first_refusal: Option<crate::cycles::Refusal>,
+    name: String,
     /// CLOCK_MONOTONIC of the newest control sample (ns).
     last_control_ns: Cell<u64>,
     /// How long the supervisor may stay silent (ns).
@@ -160,6 +164,8 @@ impl RoleProcess {
             stats: RoleStats::new(role),
             timers,
             faults,
+            first_refusal: None,
+            name: name.to_owned(),
             last_control_ns: Cell::new(crate::clock::monotonic_ns()),
             supervisor_timeout_ns: (timeout_ms * 1e6) as u64,
         })
@@ -254,6 +260,12 @@ impl RoleProcess {
 
     /// Publishes the final statistics with the reason the role ends.
     pub fn finish(&mut self, end: EndReason) -> Result<(), RoleError> {
+        if let Some(r) = self.first_refusal.take() {
+            eprintln!(
+                "{}: refused {} input sample(s), the first a {} sample ({}); each time the last valid one held",
+                self.name, self.stats.rejected_inputs, r.service, r.why
+            );
+        }
         self.stats.end = end as u32;
         self.send_stats(true)
     }

@@ -299,15 +299,22 @@ fn every_loop_refuses_invalid_inputs_and_holds_the_last_valid_one() {
         );
         let first = err
             .lines()
-            .find(|l| l.starts_with(&format!("{role}: refused a ")));
+            .find(|l| l.starts_with(&format!("{role}: refused ")));
         let first = first.unwrap_or_else(|| panic!("{role} reported no refusal: {err}"));
         assert!(
             first.contains(service) || first.contains("sensors"),
             "{first}"
         );
+        // Reported once, when the role ended (not on its real-time thread), with the count
+        // and the first refusal's service and cause.
         assert!(
             first.contains("protocol version 57005")
-                && first.contains("holding the last valid one")
+                && first.contains("the last valid one held")
+                && first.contains(&format!(
+                    "refused {} input sample(s)",
+                    roles[role]["rejected_inputs"]
+                )),
+            "{first}"
         );
     }
     // Holding the last valid input kept the arm on its path.

@@ -45,6 +45,16 @@ fn kill_supervisor_mid_run(dir: &Scratch, id: &str) {
         took < Duration::from_secs(1),
         "roles outlived their supervisor by {took:?}"
     );
+    // A process that is exiting has lost its command line (its memory goes first) before it
+    // closes its files: its iceoryx2 node lock is released a little later.
+    wait_until(
+        "the dead roles' node locks to be released",
+        Duration::from_secs(5),
+        || {
+            let o = supervisor(&["ps"]);
+            !String::from_utf8_lossy(&o.stdout).contains(id)
+        },
+    );
     assert!(
         !stack_files(id).is_empty(),
         "a killed supervisor leaves files"
