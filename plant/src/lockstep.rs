@@ -5,7 +5,6 @@
 
 use crate::run::{note_refusals, PlantRun, Ports};
 use fjstack_contract::messages::{services, ControlCommand, EndReason, RoleId, SwitchCommand};
-use fjstack_runtime::cycles::CycleIo;
 use fjstack_runtime::ports;
 use fjstack_runtime::process::{done_id, RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Schedule};
@@ -39,13 +38,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
             return Ok(EndReason::InjectedExit);
         }
         let s = run.plant.sample(k, t);
-        CycleIo::new(
-            &mut p.timers,
-            &mut p.stats.rejected_inputs,
-            &mut p.first_refusal,
-            faults,
-        )
-        .publish(&ports.sensors, s)?;
+        p.cycle_io(faults).publish(&ports.sensors, s)?;
         let mut expected = 0u8;
         if Schedule::due(k, schedule.position) {
             ports::notify(&wake_position, 0)?;

@@ -8,7 +8,6 @@ use crate::live::LivePlant;
 use crate::lockstep::told;
 use crate::run::{note_refusals, PlantRun, Ports};
 use fjstack_contract::messages::{hist, EndReason};
-use fjstack_runtime::cycles::CycleIo;
 use fjstack_runtime::ports;
 use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Periodic};
@@ -73,13 +72,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         live.integrate_to(monotonic_ns());
         let t = traj_s(live.last_ns);
         let s = live.plant.sample(wake.n, t);
-        CycleIo::new(
-            &mut p.timers,
-            &mut p.stats.rejected_inputs,
-            &mut p.first_refusal,
-            faults,
-        )
-        .publish(&ports.sensors, s)?;
+        p.cycle_io(faults).publish(&ports.sensors, s)?;
         p.timers
             .record(hist::COMPUTE, monotonic_ns() - wake.woke_ns);
         ports::drain(&ports.setpoints, |sp| run.recorder.on_setpoint(sp))?;

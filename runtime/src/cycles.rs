@@ -88,6 +88,16 @@ impl<'a> CycleIo<'a> {
 }
 
 impl RoleProcess {
+    /// The io of one cycle of this role under the faults in force.
+    pub fn cycle_io(&mut self, faults: FaultStep) -> CycleIo<'_> {
+        CycleIo::new(
+            &mut self.timers,
+            &mut self.stats.rejected_inputs,
+            &mut self.first_refusal,
+            faults,
+        )
+    }
+
     /// Checks the injected faults at trajectory time `t_s`: announces one that starts (a
     /// statistics sample carrying its instant), blocks through a hang, and returns what the
     /// cycle must do about the rest.
@@ -165,12 +175,7 @@ impl RoleProcess {
                     if faults.exit {
                         return Ok(EndReason::InjectedExit);
                     }
-                    let mut io = CycleIo::new(
-                        &mut self.timers,
-                        &mut self.stats.rejected_inputs,
-                        &mut self.first_refusal,
-                        faults,
-                    );
+                    let mut io = self.cycle_io(faults);
                     cycle(&s, &mut io)?;
                     self.stats.cycles += 1;
                 }
@@ -213,12 +218,7 @@ impl RoleProcess {
             }
             // Zero-order hold: the newest sample, or the previous one if none arrived since
             // the last wake; the law steps every period either way.
-            let mut io = CycleIo::new(
-                &mut self.timers,
-                &mut self.stats.rejected_inputs,
-                &mut self.first_refusal,
-                faults,
-            );
+            let mut io = self.cycle_io(faults);
             if let Some(s) = ports::latest(sensors)? {
                 let taken = crate::clock::monotonic_ns();
                 io.timers
