@@ -59,12 +59,15 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         ports::drain(&ports.setpoints, |sp| run.recorder.on_setpoint(sp))?;
         run.plant.command(&cmd);
         p.stats.cycles += 1;
+        p.hot_path_cycle();
         note_refusals(&mut p.stats.rejected_inputs, run.plant.rejected());
         if !run.recorder.on_tick(&s, &cmd, run.circle.angles_at(s.t)) {
             return Ok(EndReason::Diverged);
         }
         run.plant.advance(dt, nsub);
     }
+    // Before the ports drop (iceoryx2 allocates while it takes them down).
+    p.end_hot_path();
     Ok(EndReason::Finished)
 }
 

@@ -77,6 +77,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
             .record(hist::COMPUTE, monotonic_ns() - wake.woke_ns);
         ports::drain(&ports.setpoints, |sp| run.recorder.on_setpoint(sp))?;
         p.stats.cycles += 1;
+        p.hot_path_cycle();
         p.stats.watchdog_trips = live.trips;
         note_refusals(&mut p.stats.rejected_inputs, live.plant.rejected());
         if !run
@@ -99,6 +100,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
             p.stats.deadline_misses += 1;
         }
     };
+    p.end_hot_path();
     p.write_hlog("plant", traj_s(live.last_ns))?;
     p.stats.watchdog_trips = live.trips;
     for &ns in &live.trip_ns {

@@ -98,6 +98,7 @@ pub fn run() -> Result<(), RoleError> {
         ClockKind::Lockstep => lockstep::run(&mut p, &ports, &mut run),
         ClockKind::Realtime => realtime::run(&mut p, &ports, &mut run),
     };
+    p.end_hot_path();
     if p.stats.rejected_inputs > 0 {
         eprintln!(
             "plant: refused {} switch command(s) (protocol or leg value): every switch opened each time",

@@ -139,6 +139,7 @@ impl RoleProcess {
                 self.realtime_cycles(rt_settings, period_ns, sensors, &mut cycle)?
             }
         };
+        self.end_hot_path();
         if self.args.clock == ClockKind::Realtime {
             self.write_hlog(
                 name,
@@ -161,6 +162,7 @@ impl RoleProcess {
         }
         loop {
             let woken = ports::wait_events(&tick, Duration::from_millis(20))?;
+            self.hot_path_active(woken != 0);
             if woken != 0 {
                 if let Some(s) = ports::latest(sensors)? {
                     // In simulated time a cycle belongs to this tick's sample: there is no
@@ -178,10 +180,13 @@ impl RoleProcess {
                     let mut io = self.cycle_io(faults);
                     cycle(&s, &mut io)?;
                     self.stats.cycles += 1;
+                    self.hot_path_cycle();
                 }
                 ports::notify(&done, done_id(self.role))?;
             }
             if let Some(c) = self.told_to_stop()? {
+                // Before the ports drop (iceoryx2 allocates while it takes them down).
+                self.end_hot_path();
                 return Ok(end_of(c));
             }
             if let Err(e) = self.check_supervisor(crate::clock::monotonic_ns()) {
@@ -233,6 +238,7 @@ impl RoleProcess {
                     .record(hist::COMPUTE, crate::clock::monotonic_ns() - wake.woke_ns);
             }
             self.stats.cycles += 1;
+            self.hot_path_cycle();
             if let Some(c) = self.told_to_stop()? {
                 return Ok(end_of(c));
             }

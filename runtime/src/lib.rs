@@ -2,6 +2,7 @@
 //! offline and lockstep clocks share (DESIGN.md section 2), the periodic waker, real-time
 //! setup and the iceoryx2 ports.
 
+pub mod alloc_count;
 pub mod clock;
 pub mod cycles;
 pub mod fault;

@@ -215,6 +215,7 @@ impl Stack {
 /// counted separately by the allocation tests.
 #[inline]
 pub fn publish<T: Debug + Copy + ZeroCopySend>(p: &Pub<T>, value: T) -> Result<(), PortError> {
+    crate::alloc_count::note_publish();
     let sample = p.loan_uninit().map_err(|e| err("loan")(&e))?;
     sample
         .write_payload(value)

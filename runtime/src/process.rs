@@ -98,6 +98,9 @@ impl RoleError {
     }
 }
 
+/// Cycles after which the allocation count starts (see [`RoleProcess::hot_path_cycle`]).
+pub const WARM_UP_CYCLES: u64 = 100;
+
 /// The scaffolding of one role process.
 pub struct RoleProcess {
     /// Command line.
@@ -115,6 +118,9 @@ pub struct RoleProcess {
     pub timers: Timers,
     /// The faults this role injects into itself.
     pub faults: Faults,
+    /// Print the allocations counted after start-up when the role ends
+    /// (`FJSTACK_ALLOC_REPORT` set; for the allocation test).
+    alloc_report: bool,
     /// The first input sample this role refused, reported when it ends: printing on the
     /// real-time thread could block it on a full stderr pipe.
     pub first_refusal: Option<crate::cycles::Refusal>,
@@ -165,6 +171,7 @@ impl RoleProcess {
             timers,
             faults,
             first_refusal: None,
+            alloc_report: std::env::var_os("FJSTACK_ALLOC_REPORT").is_some(),
             name: name.to_owned(),
             last_control_ns: Cell::new(crate::clock::monotonic_ns()),
             supervisor_timeout_ns: (timeout_ms * 1e6) as u64,
@@ -258,8 +265,39 @@ impl RoleProcess {
         Ok(())
     }
 
+    /// Counts allocations on the hot path from the loop's [`WARM_UP_CYCLES`]th cycle on
+    /// (before it, iceoryx2 sets up its connections to the other ports as they first meet);
+    /// call after each cycle.
+    #[inline]
+    pub fn hot_path_cycle(&self) {
+        if self.stats.cycles == WARM_UP_CYCLES {
+            crate::alloc_count::arm(true);
+        }
+    }
+
+    /// Pauses (false) or resumes (true) the count: a lockstep role waiting for a tick that
+    /// does not come is idle, and what iceoryx2 does when the other ports go away at the end
+    /// of a run is not the hot path.
+    pub fn hot_path_active(&self, active: bool) {
+        crate::alloc_count::arm(active && self.stats.cycles >= WARM_UP_CYCLES);
+    }
+
+    /// The loop has ended: what follows (writing files, the final summaries) may allocate.
+    pub fn end_hot_path(&self) {
+        crate::alloc_count::arm(false);
+    }
+
     /// Publishes the final statistics with the reason the role ends.
     pub fn finish(&mut self, end: EndReason) -> Result<(), RoleError> {
+        self.end_hot_path();
+        if self.alloc_report {
+            let (allocs, publishes) = crate::alloc_count::counts();
+            eprintln!(
+                "{}: hot path after {WARM_UP_CYCLES} cycles: {allocs} allocations, {publishes} publishes, {} cycles",
+                self.name,
+                self.stats.cycles.saturating_sub(WARM_UP_CYCLES)
+            );
+        }
         if let Some(r) = self.first_refusal.take() {
             eprintln!(
                 "{}: refused {} input sample(s), the first a {} sample ({}); each time the last valid one held",

@@ -1,6 +1,6 @@
 //! No allocation on a loop's hot path after start-up: a counting global allocator around each
 //! role's per-cycle work (the law step, the plant's integration and recording, the waker, the
-//! port operations). iceoryx2 0.10 allocates once per loan (iceoryx2.md, upstream issue
+//! port operations), and the role processes themselves counting their whole loop. iceoryx2 0.10 allocates once per loan (iceoryx2.md, upstream issue
 //! 101); that allocation is counted separately and must be exactly one per publish.
 
 use fjstack_contract::messages::{services, SensorSample};
@@ -152,4 +152,61 @@ fn ports_allocate_only_the_iceoryx2_loan() {
     }
     ports::remove_stack_files(&id);
     assert!(ports::stack_files(&id).is_empty());
+}
+
+/// The real role processes, whole: waker, ports, mailboxes, upstream inputs, the plant's
+/// live integration and watchdog, the statistics sent once a second, the law. After a
+/// warm-up of 100 cycles (iceoryx2 connects its ports as they first meet) every allocation
+/// of each role's loop is one of iceoryx2's loans: exactly one per publish. Each role counts
+/// itself (`FJSTACK_ALLOC_REPORT`) and says so when it ends.
+#[test]
+fn real_role_processes_allocate_only_their_loans() {
+    let dir = fjstack_tests::Scratch::new("alloc");
+    for (clock, ctrl, roles) in [
+        ("lockstep", "sme", 4),
+        ("realtime", "sme", 4),
+        ("lockstep", "erf", 3),
+        ("realtime", "erf", 3),
+    ] {
+        let id = fjstack_tests::stack_id(&format!("alloc-{clock}-{ctrl}"));
+        let out = std::process::Command::new(fjstack_tests::bin("supervisor"))
+            .args([
+                "run",
+                "--clock",
+                clock,
+                "--controller",
+                ctrl,
+                "--duration",
+                "1",
+            ])
+            .args(["--stack-id", &id, "--out", &dir.arg(&id)])
+            .env("FJSTACK_ALLOC_REPORT", "1")
+            .output()
+            .expect("supervisor starts");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{clock} {ctrl}: {err}");
+        let lines: Vec<&str> = err
+            .lines()
+            .filter(|l| l.contains(": hot path after"))
+            .collect();
+        assert_eq!(lines.len(), roles, "{clock} {ctrl}: {err}");
+        for line in lines {
+            // "<role>: hot path after 100 cycles: A allocations, P publishes, C cycles"
+            let nums: Vec<u64> = line
+                .rsplit(": ")
+                .next()
+                .unwrap()
+                .split(", ")
+                .map(|w| w.split(' ').next().unwrap().parse().unwrap())
+                .collect();
+            let (allocs, publishes, cycles) = (nums[0], nums[1], nums[2]);
+            assert!(
+                cycles >= 800,
+                "{clock} {ctrl}: too few cycles counted: {line}"
+            );
+            assert!(publishes >= cycles, "{clock} {ctrl}: {line}");
+            assert_eq!(allocs, publishes, "{clock} {ctrl}: {line}");
+        }
+        fjstack_tests::assert_clean(&id);
+    }
 }
