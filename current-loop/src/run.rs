@@ -22,6 +22,7 @@ pub fn run() -> Result<(), RoleError> {
     let settings = p.config.realtime.current.clone();
     p.run_cycles("current-loop", &settings, period_ns, &sensors, |s, io| {
         let sp = setpoint.at(s.header.tick, io)?;
+        // The sliding-mode switch has no state: nothing to catch up after a late cycle.
         io.publish(&out, role.step(s, sp.as_ref()))?;
         Ok(())
     })

@@ -16,6 +16,11 @@ pub fn run() -> Result<(), RoleError> {
     let period_ns = 1_000_000_000 / u64::from(p.config.rates.position);
     let settings = p.config.realtime.position.clone();
     p.run_cycles("position-loop", &settings, period_ns, &sensors, |s, io| {
+        // After a late cycle the law covers the periods it missed (its integrators and its
+        // low-pass keep to real time); only the last step's output is sent.
+        for _ in 1..io.periods {
+            role.step(s);
+        }
         io.publish(&out, role.step(s))?;
         Ok(())
     })

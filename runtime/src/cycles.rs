@@ -18,6 +18,46 @@ use std::time::Duration;
 /// The protocol version an injected `garbage` fault writes: no consumer accepts it.
 pub const GARBAGE_PROTOCOL: u32 = 0xDEAD;
 
+/// Most periods a law catches up in one cycle. A longer gap (a host stall of milliseconds is
+/// hundreds of periods) is not caught up at all: stepping a law hundreds of times on one
+/// sample would make the next cycle late too, and a partial catch-up measured worse than none
+/// after 30-ms stops of the SME's torque loop (worse-joint RMS 1.1e-2 twice in six runs against
+/// at most 5.5e-3); the law steps once and its state skips the gap, as before.
+pub const MAX_CATCH_UP: u32 = 8;
+
+/// How far a role's law has stepped in sample time, to tell how many periods a cycle must
+/// cover after a late one.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LawTime {
+    /// Sample time the law's state has reached (s).
+    law_t: Option<f64>,
+    /// Time of the newest sample it stepped on (s).
+    sample_t: Option<f64>,
+}
+
+impl LawTime {
+    /// Periods of `period_s` to step on the sample of time `t` (s): the periods of sample time
+    /// since the law's state if at most [`MAX_CATCH_UP`], else 1. A sample seen again (a plant
+    /// that was late) steps the law once, as a zero-order hold, and the next fresh sample does
+    /// not step that period again.
+    pub fn periods(&mut self, t: f64, period_s: f64) -> u32 {
+        let fresh = self.sample_t.is_none_or(|last| t > last);
+        let n = match (fresh, self.law_t) {
+            (true, Some(law)) => match ((t - law) / period_s).round() {
+                n if n >= 1.0 && n <= f64::from(MAX_CATCH_UP) => n as u32,
+                _ => 1,
+            },
+            _ => 1,
+        };
+        self.law_t = Some(match (fresh, self.law_t) {
+            (false, Some(law)) => law + period_s,
+            _ => t,
+        });
+        self.sample_t = Some(t);
+        n
+    }
+}
+
 /// The first input sample a role refused: which service, and why.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Refusal {
@@ -36,6 +76,11 @@ pub struct CycleIo<'a> {
     pub rejected: &'a mut u64,
     /// The first refusal, kept for the end of the run.
     pub first: &'a mut Option<Refusal>,
+    /// Periods of this role the law should cover in this cycle: 1, or in real time after a
+    /// late cycle the periods of sample time since the law last stepped (if at most
+    /// [`MAX_CATCH_UP`]). A law with state steps that many times on the sample, so that its
+    /// integrators, filters and observers keep to real time; the last step's output is sent.
+    pub periods: u32,
     silence: bool,
     garbage: bool,
 }
@@ -52,6 +97,7 @@ impl<'a> CycleIo<'a> {
             timers,
             rejected,
             first,
+            periods: 1,
             silence: faults.silence,
             garbage: faults.garbage,
         }
@@ -212,6 +258,8 @@ impl RoleProcess {
             crate::Periodic::new(go.epoch_ns, phase, period_ns, rt_settings.wait, margin);
         let stats_every = (1_000_000_000 / period_ns).max(1);
         let mut held = None;
+        let mut law_time = LawTime::default();
+        let period_s = period_ns as f64 * 1e-9;
         loop {
             let wake = timer.wait();
             self.stats.skipped += wake.skipped;
@@ -222,7 +270,8 @@ impl RoleProcess {
                 return Ok(EndReason::InjectedExit);
             }
             // Zero-order hold: the newest sample, or the previous one if none arrived since
-            // the last wake; the law steps every period either way.
+            // the last wake; the law steps every period either way, and after a late cycle
+            // covers the periods of sample time it missed.
             let mut io = self.cycle_io(faults);
             if let Some(s) = ports::latest(sensors)? {
                 let taken = crate::clock::monotonic_ns();
@@ -233,6 +282,7 @@ impl RoleProcess {
                 }
             }
             if let Some(s) = held {
+                io.periods = law_time.periods(s.t, period_s);
                 cycle(&s, &mut io)?;
                 io.timers
                     .record(hist::COMPUTE, crate::clock::monotonic_ns() - wake.woke_ns);
@@ -326,5 +376,53 @@ where
         } else {
             *newest
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const T: f64 = 1e-3;
+
+    #[test]
+    fn a_late_cycle_covers_the_periods_it_missed_and_no_more() {
+        let mut l = LawTime::default();
+        assert_eq!(l.periods(0.010, T), 1, "the first step");
+        assert_eq!(l.periods(0.011, T), 1, "on time");
+        // Two deadlines skipped: the next sample is three periods on.
+        assert_eq!(l.periods(0.014, T), 3);
+        // Jitter of the sample's time rounds away.
+        assert_eq!(l.periods(0.01502, T), 1);
+        // Up to MAX_CATCH_UP periods are caught up; a longer stall is skipped over.
+        assert_eq!(
+            l.periods(0.015 + f64::from(MAX_CATCH_UP) * T, T),
+            MAX_CATCH_UP
+        );
+        assert_eq!(l.periods(0.100, T), 1);
+        assert_eq!(
+            l.periods(0.102, T),
+            2,
+            "counted from the skipped-over sample"
+        );
+    }
+
+    #[test]
+    fn a_sample_seen_again_steps_once_and_is_not_stepped_twice() {
+        let mut l = LawTime::default();
+        l.periods(0.010, T);
+        // The plant was late: the same sample twice, then the fresh one two periods on.
+        assert_eq!(l.periods(0.010, T), 1);
+        assert_eq!(
+            l.periods(0.012, T),
+            1,
+            "the held step already covered 0.011"
+        );
+        // Many held samples run the law ahead; the next fresh sample resynchronises it.
+        for _ in 0..20 {
+            assert_eq!(l.periods(0.012, T), 1);
+        }
+        assert_eq!(l.periods(0.013, T), 1);
+        assert_eq!(l.periods(0.016, T), 3, "back on the sample's time");
     }
 }

@@ -34,6 +34,11 @@ pub fn run() -> Result<(), RoleError> {
     };
     p.run_cycles("torque-loop", &settings, period_ns, &sensors, |s, io| {
         let sp = setpoint.at(s.header.tick, io)?;
+        // After a late cycle the law covers the periods it missed (observer, shaping filter);
+        // only the last step's output is sent.
+        for _ in 1..io.periods {
+            role.step(s, sp.as_ref());
+        }
         match role.step(s, sp.as_ref()) {
             TorqueOutput::Current(c) => io.publish(&to_current, c)?,
             TorqueOutput::Switch(c) => io.publish(&to_plant, c)?,
