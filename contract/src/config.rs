@@ -464,6 +464,7 @@ impl Config {
             0,
             1_000_000,
         );
+        c.range("realtime.floor-s", rt.floor_s, 0.1, 600.0);
         let sv = &self.supervision;
         c.range("supervision.poll-ms", sv.poll_ms, 0.1, 1000.0);
         c.range(

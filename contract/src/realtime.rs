@@ -66,6 +66,10 @@ pub struct RealtimeParams {
     pub cpu_dma_latency: bool,
     /// Record latency histograms in every role (off: to measure what measuring costs).
     pub stats: bool,
+    /// Seconds of the machine's floor (bare wakers) measured in a real-time run, half before
+    /// the stack starts and half after it ends: the misses of a 20-kHz waker in 1 s are a few
+    /// dozen, so ratios to them are coarse; more seconds make them finer.
+    pub floor_s: f64,
 }
 
 impl Default for RealtimeParams {
@@ -103,6 +107,7 @@ impl Default for RealtimeParams {
             required: false,
             cpu_dma_latency: true,
             stats: true,
+            floor_s: 1.0,
         }
     }
 }

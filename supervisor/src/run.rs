@@ -222,7 +222,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             crate::bench::waker_floor(
                 &plan.config,
                 plan.controller.uses_current_loop(),
-                Duration::from_millis(500),
+                Duration::from_secs_f64(plan.config.realtime.floor_s / 2.0),
             ),
             fjstack_runtime::floor::atomic_handoff(handoff_cpus, 5_000),
         )
