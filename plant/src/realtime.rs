@@ -71,7 +71,8 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         live.apply_pending();
         live.integrate_to(monotonic_ns());
         let t = traj_s(live.last_ns);
-        let s = live.plant.sample(wake.n, t);
+        let tick = base_tick(wake.deadline_ns - go.epoch_ns, config.rates.switching);
+        let s = live.plant.sample(tick, t);
         p.cycle_io(faults).publish(&ports.sensors, s)?;
         p.timers
             .record(hist::COMPUTE, monotonic_ns() - wake.woke_ns);
@@ -111,4 +112,28 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
     live.plant.open_all();
     run.plant = live.plant;
     Ok(end)
+}
+
+/// The base tick (switching period) of an instant `since_epoch_ns` after the epoch, to the
+/// nearest: a sensor sample's tick counts base ticks, as in lockstep, whatever the sensor
+/// rate (the recorder decimates the telemetry by it).
+fn base_tick(since_epoch_ns: u64, switching_hz: u32) -> u64 {
+    ((u128::from(since_epoch_ns) * u128::from(switching_hz) + 500_000_000) / 1_000_000_000) as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::base_tick;
+
+    #[test]
+    fn sensor_deadlines_count_base_ticks() {
+        // Paper profile: sensors at 20 kHz, switching at 40 kHz: deadline n is tick 2n.
+        for n in [0u64, 1, 2, 19_999, 80_000] {
+            assert_eq!(base_tick(n * 50_000, 40_000), 2 * n);
+        }
+        // Default profile: both at 20 kHz.
+        assert_eq!(base_tick(7 * 50_000, 20_000), 7);
+        // An hour in, no overflow and no drift.
+        assert_eq!(base_tick(3_600_000_000_000, 40_000), 144_000_000);
+    }
 }

@@ -4,22 +4,23 @@
 //! compared on equal terms. Pure: the caller supplies the reference and writes the results.
 
 /// Tracking figures of one case (MODEL.md section 8 windows W1 = [0.5, 4] s, W2 = [1, 2] s).
+/// A figure over a window the run did not reach is `None` (null in JSON, n/a when printed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tracking {
     /// RMS of q - q_d on W1, per joint (rad).
-    pub rms_qe_w1_rad: [f64; 2],
+    pub rms_qe_w1_rad: Option<[f64; 2]>,
     /// Max |q - q_d| on W1, per joint (rad).
-    pub max_qe_w1_rad: [f64; 2],
+    pub max_qe_w1_rad: Option<[f64; 2]>,
     /// Max |q_e1| on [0, 0.5] s (rad).
-    pub startup_max_qe1_rad: f64,
+    pub startup_max_qe1_rad: Option<f64>,
     /// RMS of tau - tau_d (as the inner loop received it) on W2, per joint (Nm).
-    pub rms_tau_err_w2_nm: [f64; 2],
+    pub rms_tau_err_w2_nm: Option<[f64; 2]>,
     /// Joint-seconds with |tau_d| at its limit after 0.5 s.
     pub tau_d_saturated_s: f64,
     /// Whether the run left the divergence limit or produced a non-finite state.
     pub diverged: bool,
     /// RMS of q - q_d over the whole run, per joint (rad).
-    pub rms_qe_all_rad: [f64; 2],
+    pub rms_qe_all_rad: Option<[f64; 2]>,
     /// Max |i_q| over the whole run, per joint (A).
     pub max_abs_iq_a: [f64; 2],
     /// Number of times tau_d entered its limit after 0.5 s (both joints).
@@ -91,9 +92,13 @@ impl Window {
             self.n += 1;
         }
     }
-    fn rms(&self) -> [f64; 2] {
-        let n = self.n.max(1) as f64;
-        self.sum_sq.map(|s| (s / n).sqrt())
+    /// RMS per joint; `None` if no sample fell in the window.
+    fn rms(&self) -> Option<[f64; 2]> {
+        (self.n > 0).then(|| self.sum_sq.map(|s| (s / self.n as f64).sqrt()))
+    }
+    /// Max per joint; `None` if no sample fell in the window.
+    fn max_abs(&self) -> Option<[f64; 2]> {
+        (self.n > 0).then_some(self.max)
     }
 }
 
@@ -202,8 +207,8 @@ impl Recorder {
     pub fn finish(self) -> (Tracking, Vec<TelemetryRow>) {
         let tracking = Tracking {
             rms_qe_w1_rad: self.w1.rms(),
-            max_qe_w1_rad: self.w1.max,
-            startup_max_qe1_rad: self.startup.max[0],
+            max_qe_w1_rad: self.w1.max_abs(),
+            startup_max_qe1_rad: self.startup.max_abs().map(|m| m[0]),
             rms_tau_err_w2_nm: self.w2_tau.rms(),
             tau_d_saturated_s: self.saturated_s,
             diverged: self.diverged,

@@ -104,7 +104,8 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
     .filter_map(|(c, k)| find(cases, c, *k))
     .map(|c| {
         let t = &c.tracking;
-        let bounded = c.controller == "spa" || t.max_qe_w1_rad.iter().all(|e| *e < 5e-3);
+        let max = or_nan(t.max_qe_w1_rad);
+        let bounded = c.controller == "spa" || max.iter().all(|e| *e < 5e-3);
         let ok = !t.diverged && t.tau_d_saturated_s == 0.0 && bounded;
         (
             ok,
@@ -112,7 +113,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
                 "{}@{}: max {} sat {:.3}s",
                 c.controller,
                 c.stiffness,
-                fmt2(t.max_qe_w1_rad),
+                fmt2(max),
                 t.tau_d_saturated_s
             ),
         )
@@ -126,7 +127,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         .iter()
         .filter_map(|c| find(cases, c, K_HIGH))
         .map(|c| {
-            let r = c.tracking.rms_qe_w1_rad;
+            let r = or_nan(c.tracking.rms_qe_w1_rad);
             (
                 r.iter().all(|e| *e <= 2e-3),
                 format!("{} {} <= 2e-3", c.controller, fmt2(r)),
@@ -142,7 +143,10 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
     );
 
     let ratio = |a: &CaseReport, b: &CaseReport| {
-        let (x, y) = (a.tracking.rms_qe_w1_rad, b.tracking.rms_qe_w1_rad);
+        let (x, y) = (
+            or_nan(a.tracking.rms_qe_w1_rad),
+            or_nan(b.tracking.rms_qe_w1_rad),
+        );
         [x[0] / y[0], x[1] / y[1]]
     };
     // A3: SPA / ERF <= 4 at 1e4.
@@ -207,7 +211,8 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
     let a6 = find(cases, "sme", K_LOW)
         .zip(find(cases, "erf", K_LOW))
         .map(|(s, e)| {
-            let r = s.tracking.rms_tau_err_w2_nm[0] / e.tracking.rms_tau_err_w2_nm[0];
+            let r =
+                or_nan(s.tracking.rms_tau_err_w2_nm)[0] / or_nan(e.tracking.rms_tau_err_w2_nm)[0];
             (r >= 2.0, format!("SME/ERF {r:.2} >= 2"))
         });
     j.push(
@@ -220,7 +225,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
     // A7: ERF at 1e3 torque error on W2.
     let a7 = find(cases, "erf", K_LOW).map(|e| {
         let lim = a7_limit(e.rates_hz.switching);
-        let r = e.tracking.rms_tau_err_w2_nm;
+        let r = or_nan(e.tracking.rms_tau_err_w2_nm);
         (
             r.iter().all(|v| *v <= lim),
             format!("{:.2}/{:.2} Nm <= {lim} Nm", r[0], r[1]),
@@ -243,7 +248,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
     .iter()
     .filter_map(|(c, k)| find(cases, c, *k))
     .map(|c| {
-        let v = c.tracking.startup_max_qe1_rad;
+        let v = c.tracking.startup_max_qe1_rad.unwrap_or(f64::NAN);
         (
             (3e-3..=1.5e-2).contains(&v),
             format!("{}@{} {v:.2e}", c.controller, c.stiffness),
@@ -258,6 +263,11 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         true,
     );
     j.out
+}
+
+/// A figure of a case that diverged before its window has none: it fails every bound.
+fn or_nan(v: Option<[f64; 2]>) -> [f64; 2] {
+    v.unwrap_or([f64::NAN; 2])
 }
 
 /// Joins per-case checks: all must hold; `None` if no case applied.

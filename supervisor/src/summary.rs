@@ -28,15 +28,12 @@ pub fn render(report: &Report) -> String {
         let t = &c.tracking;
         let _ = writeln!(
             s,
-            "{:<5} {:>8}  {:>9.2e} {:>9.2e}  {:>9.2e} {:>9.2e}  {:>7.3} {:>7.3}  {:>7.3}  {:>5}  {:>7.3}",
+            "{:<5} {:>8}  {}  {}  {}  {:>7.3}  {:>5}  {:>7.3}",
             c.controller,
             c.stiffness,
-            t.rms_qe_w1_rad[0],
-            t.rms_qe_w1_rad[1],
-            t.max_qe_w1_rad[0],
-            t.max_qe_w1_rad[1],
-            t.rms_tau_err_w2_nm[0],
-            t.rms_tau_err_w2_nm[1],
+            pair(t.rms_qe_w1_rad, |v| format!("{v:>9.2e}")),
+            pair(t.max_qe_w1_rad, |v| format!("{v:>9.2e}")),
+            pair(t.rms_tau_err_w2_nm, |v| format!("{v:>7.3}")),
             t.tau_d_saturated_s,
             if t.diverged { "yes" } else { "no" },
             c.wall_s
@@ -228,5 +225,17 @@ fn render_timing(s: &mut String, t: &crate::report::Timing, wall_s: f64) {
             "  {name:<32} {:>7.1} {:>7.1} {:>8.1}",
             h.p50, h.p99, h.max
         );
+    }
+}
+
+/// Both joints of a figure, or n/a (right-aligned to the same width) for a window the run did
+/// not reach.
+fn pair(v: Option<[f64; 2]>, f: impl Fn(f64) -> String) -> String {
+    match v {
+        Some([a, b]) => format!("{} {}", f(a), f(b)),
+        None => {
+            let w = f(0.0).len();
+            format!("{:>w$} {:>w$}", "n/a", "n/a")
+        }
     }
 }
