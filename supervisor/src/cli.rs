@@ -29,6 +29,30 @@ pub enum Command {
     Clean,
     /// List the live fjstack stacks: id, clock, roles with their pids, uptime.
     Ps,
+    /// Print a finished run's summary again and redraw its plots; with two directories,
+    /// both side by side with the ratio of every figure and the configuration differences.
+    Report(ReportArgs),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    Completions(CompletionsArgs),
+    /// Print the manual page (roff) to stdout.
+    Man,
+}
+
+/// Options of `report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// The run's output directory (where its report.json is).
+    pub dir: PathBuf,
+    /// A second run to compare with the first (B against A).
+    pub other: Option<PathBuf>,
+}
+
+/// Options of `completions`.
+#[derive(Debug, Args)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 /// Options of `bench`.
@@ -43,6 +67,9 @@ pub struct BenchArgs {
     /// Output directory.
     #[arg(long, default_value = "fjstack-out")]
     pub out: PathBuf,
+    /// Print the report (report.json) to stdout instead of the summary.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Options of `run`.
@@ -83,6 +110,9 @@ pub struct RunArgs {
     /// garbage; SECONDS of trajectory time (repeatable). Example: current-loop:stop@1.5
     #[arg(long, value_name = "ROLE:KIND@SECONDS[+FOR]")]
     pub fault: Vec<fjstack_contract::fault::RoleFault>,
+    /// Print the report (report.json) to stdout instead of the summary.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// The roles a stack can run, by process name.
@@ -144,6 +174,9 @@ pub struct SimArgs {
     /// Output directory.
     #[arg(long, default_value = "fjstack-out")]
     pub out: PathBuf,
+    /// Print the report (report.json) to stdout instead of the summary.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Options of `check-config`.

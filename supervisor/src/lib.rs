@@ -14,6 +14,7 @@ pub mod outputs;
 pub mod plots;
 pub mod procfs;
 pub mod report;
+pub mod review;
 pub mod run;
 pub mod signals;
 pub mod sim;

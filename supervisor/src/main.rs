@@ -1,7 +1,7 @@
 //! `supervisor`: parse, validate, run. Usage errors exit with 2 and one line on stderr.
 
 use anyhow::Result;
-use clap::Parser;
+use clap::{CommandFactory, Parser};
 use fjstack_supervisor::cli::{Cli, Command, UsageError};
 use fjstack_supervisor::{simulate, summary};
 use std::process::ExitCode;
@@ -37,24 +37,38 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Sim(args) => {
             let plan = simulate::plan(&args)?;
             let report = simulate::execute(&plan)?;
-            print!("{}", summary::render(&report));
-            println!("report: {}", plan.out.join("report.json").display());
+            done(&plan.out, args.json, || summary::render(&report))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Run(args) => {
             let plan = fjstack_supervisor::run::plan(&args)?;
             fjstack_supervisor::signals::catch();
             let (report, code) = fjstack_supervisor::run::execute(&plan)?;
-            print!("{}", summary::render(&report));
-            println!("report: {}", plan.out.join("report.json").display());
+            done(&plan.out, args.json, || summary::render(&report))?;
             Ok(ExitCode::from(code))
         }
         Command::Bench(args) => {
             let config =
                 fjstack_supervisor::cli::load_config(args.config.as_deref(), args.profile)?;
             let report = fjstack_supervisor::bench::execute(&config, &args.out)?;
-            print!("{report}");
-            println!("report: {}", args.out.join("report.json").display());
+            done(&args.out, args.json, || report)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Report(args) => {
+            let text = match &args.other {
+                None => fjstack_supervisor::review::single(&args.dir)?,
+                Some(b) => fjstack_supervisor::review::compare(&args.dir, b)?,
+            };
+            print!("{text}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Completions(args) => {
+            let mut cmd = Cli::command();
+            clap_complete::generate(args.shell, &mut cmd, "supervisor", &mut std::io::stdout());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Man => {
+            clap_mangen::Man::new(Cli::command()).render(&mut std::io::stdout())?;
             Ok(ExitCode::SUCCESS)
         }
         Command::CheckConfig(args) => {
@@ -71,4 +85,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// After a run: the report itself on stdout (`--json`), or the summary and where the report is.
+fn done(out: &std::path::Path, json: bool, summary: impl FnOnce() -> String) -> Result<()> {
+    let path = out.join("report.json");
+    if json {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+        println!("{}", text.trim_end());
+    } else {
+        print!("{}", summary());
+        println!("report: {}", path.display());
+    }
+    Ok(())
 }

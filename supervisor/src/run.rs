@@ -485,7 +485,7 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
 
 /// Percentile plots of wake lateness and compute time per role and of the cascade latency,
 /// from the roles' interval logs.
-fn latency_plots(
+pub(crate) fn latency_plots(
     case_out: &std::path::Path,
     path: &std::path::Path,
     title: &str,
