@@ -1,9 +1,13 @@
-//! Plots of a case as SVG: link angle against reference and link error per joint (the
-//! paper's Figs 4-7), and joint-1 torque against its reference over 1-2 s (Fig 8).
+//! Plots of a case, each as SVG and as PNG: link angle against reference and link error per
+//! joint (the paper's Figs 4-7), joint-1 torque against its reference over 1-2 s (Fig 8), and
+//! the latency distributions of a real-time run. The PNG's text is drawn with a font built
+//! into the binary (DejaVu Sans), so it is readable on a machine without fonts.
 
 use fjstack_plant::TelemetryRow;
+use plotters::coord::Shift;
 use plotters::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
 
 /// Why a plot could not be drawn.
 #[derive(Debug, thiserror::Error)]
@@ -13,14 +17,61 @@ pub struct PlotError {
     message: String,
 }
 
+/// DejaVu Sans (its license: assets/DejaVuSans.LICENSE), for the bitmap backend.
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // A font built in cannot fail to load but by a corrupt build; SVG text is unaffected.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// The PNG drawn next to the SVG at `svg`.
+pub fn png_of(svg: &Path) -> PathBuf {
+    svg.with_extension("png")
+}
+
+/// The plot files of a case (SVG paths) with their PNGs, as the report lists them.
+pub fn with_png(svgs: Vec<String>) -> Vec<String> {
+    svgs.into_iter()
+        .flat_map(|s| {
+            let png = png_of(Path::new(&s)).display().to_string();
+            [s, png]
+        })
+        .collect()
+}
+
 type Series<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
 
-fn panel(
-    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
-    title: &str,
-    y_desc: &str,
-    series: &[Series],
-) -> Result<(), String> {
+/// A tick label as a person writes it: decimals enough for the axis' step between 1e-3 and
+/// 1e5, else two significant digits in scientific notation (34 Nm reads "34", not "3.400e1").
+fn tick(v: f64, lo: f64, hi: f64) -> String {
+    let span = (hi - lo).abs();
+    let big = lo.abs().max(hi.abs());
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !(1e-3..1e5).contains(&big) || span <= 0.0 {
+        return format!("{v:.1e}");
+    }
+    let step = span / 5.0;
+    let decimals = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// A tick label of a log axis: as few decimals as the value needs (0.01, 0.1, 1, 10, 100).
+fn log_tick(v: f64) -> String {
+    if v >= 1.0 {
+        format!("{v:.0}")
+    } else {
+        let decimals = (-v.log10()).ceil().clamp(0.0, 6.0) as usize;
+        format!("{v:.decimals$}")
+    }
+}
+
+fn range_of(series: &[Series]) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for (_, _, pts) in series {
         for &(x, y) in pts {
@@ -31,21 +82,34 @@ fn panel(
         }
     }
     if x0 > x1 {
-        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+        (0.0, 1.0, 0.0, 1.0)
+    } else {
+        (x0, x1, y0, y1)
     }
+}
+
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    y_desc: &str,
+    series: &[Series],
+) -> Result<(), String> {
+    let (x0, x1, y0, y1) = range_of(series);
     let pad = ((y1 - y0) * 0.05).max(1e-12);
+    let (lo, hi) = (y0 - pad, y1 + pad);
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 16))
         .margin(8)
         .x_label_area_size(32)
         .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1.max(x0 + 1e-9), (y0 - pad)..(y1 + pad))
+        .build_cartesian_2d(x0..x1.max(x0 + 1e-9), lo..hi)
         .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
         .x_desc("t [s]")
         .y_desc(y_desc)
-        .y_label_formatter(&|v| format!("{v:.3e}"))
+        .x_label_formatter(&|v| tick(*v, x0, x1))
+        .y_label_formatter(&|v| tick(*v, lo, hi))
         .draw()
         .map_err(|e| e.to_string())?;
     for (name, color, pts) in series {
@@ -65,20 +129,56 @@ fn panel(
     Ok(())
 }
 
-fn err(path: &Path) -> impl Fn(String) -> PlotError + '_ {
-    move |message| PlotError {
-        path: path.display().to_string(),
-        message,
-    }
+/// Draws `draw` on an SVG at `path` and on a PNG next to it, both `size` pixels.
+fn both(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl Fn(Canvas) -> Result<(), String>,
+) -> Result<(), PlotError> {
+    let fail = |p: &Path| {
+        let path = p.display().to_string();
+        move |message| PlotError { path, message }
+    };
+    // Text is laid out with the built-in font's metrics on both canvases.
+    register_font();
+    draw(Canvas::Svg(path, size)).map_err(fail(path))?;
+    let png = png_of(path);
+    draw(Canvas::Png(&png, size)).map_err(fail(&png))
 }
 
-/// Link angle vs reference (top) and link error (bottom), per joint.
-pub fn tracking(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), PlotError> {
-    let root = SVGBackend::new(path, (1200, 800)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path)(e.to_string()))?;
+/// Where a plot goes.
+enum Canvas<'a> {
+    Svg(&'a Path, (u32, u32)),
+    Png(&'a Path, (u32, u32)),
+}
+
+/// Runs `f` on the canvas's root area, then writes the file.
+macro_rules! on_canvas {
+    ($canvas:expr, |$root:ident| $body:expr) => {
+        match $canvas {
+            Canvas::Svg(p, size) => {
+                let $root = SVGBackend::new(p, size).into_drawing_area();
+                $body?;
+                $root.present().map_err(|e| e.to_string())
+            }
+            Canvas::Png(p, size) => {
+                let $root = BitMapBackend::new(p, size).into_drawing_area();
+                $body?;
+                $root.present().map_err(|e| e.to_string())
+            }
+        }
+    };
+}
+
+fn tracking_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    rows: &[TelemetryRow],
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
     let root = root
         .titled(title, ("sans-serif", 20))
-        .map_err(|e| err(path)(e.to_string()))?;
+        .map_err(|e| e.to_string())?;
     let areas = root.split_evenly((2, 2));
     for j in 0..2 {
         let q: Vec<_> = rows.iter().map(|r| (r.t, r.q[j])).collect();
@@ -90,27 +190,34 @@ pub fn tracking(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), P
             &format!("joint {n}: link angle"),
             &format!("q{n} [rad]"),
             &[("q_d", RED, qd), ("q", BLUE, q)],
-        )
-        .map_err(err(path))?;
+        )?;
         panel(
             &areas[2 + j],
             &format!("joint {n}: link error"),
             &format!("q_e{n} [rad]"),
             &[("q - q_d", BLUE, qe)],
-        )
-        .map_err(err(path))?;
+        )?;
     }
-    root.present().map_err(|e| err(path)(e.to_string()))
+    Ok(())
 }
 
-/// Joint-1 torque, the setpoint the inner loop received and the shaped reference, on 1-2 s.
-pub fn torque(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), PlotError> {
-    let root = SVGBackend::new(path, (1200, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path)(e.to_string()))?;
+/// Link angle vs reference (top) and link error (bottom), per joint: `path` (SVG) and its PNG.
+pub fn tracking(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), PlotError> {
+    both(path, (1200, 800), |canvas| {
+        on_canvas!(canvas, |root| tracking_on(&root, title, rows))
+    })
+}
+
+fn torque_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    rows: &[TelemetryRow],
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
     let w: Vec<_> = rows.iter().filter(|r| (1.0..=2.0).contains(&r.t)).collect();
     let pick = |f: fn(&TelemetryRow) -> f64| w.iter().map(|r| (r.t, f(r))).collect::<Vec<_>>();
     panel(
-        &root,
+        root,
         title,
         "tau1 [Nm]",
         &[
@@ -119,8 +226,14 @@ pub fn torque(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), Plo
             ("tau1", BLUE, pick(|r| r.tau[0])),
         ],
     )
-    .map_err(err(path))?;
-    root.present().map_err(|e| err(path)(e.to_string()))
+}
+
+/// Joint-1 torque, the setpoint the inner loop received and the shaped reference, on 1-2 s:
+/// `path` (SVG) and its PNG.
+pub fn torque(path: &Path, title: &str, rows: &[TelemetryRow]) -> Result<(), PlotError> {
+    both(path, (1200, 500), |canvas| {
+        on_canvas!(canvas, |root| torque_on(&root, title, rows))
+    })
 }
 
 /// One latency distribution to plot: a name and (percentile, value in us) points.
@@ -141,22 +254,15 @@ pub fn distribution(name: &str, h: &hdrhistogram::Histogram<u64>) -> Distributio
     (name.to_owned(), pts)
 }
 
-/// HdrHistogram-style percentile plot: latency (log scale) against the percentile on a log
-/// axis of 1 / (1 - p), one panel per group.
-pub fn latency(
-    path: &Path,
+fn latency_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
     title: &str,
     panels: &[(String, Vec<Distribution>)],
-) -> Result<(), PlotError> {
-    let e = |m: String| PlotError {
-        path: path.display().to_string(),
-        message: m,
-    };
-    let root = SVGBackend::new(path, (1200, 400 * panels.len().max(1) as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(|x| x.to_string())?;
     let root = root
         .titled(title, ("sans-serif", 20))
-        .map_err(|x| e(x.to_string()))?;
+        .map_err(|x| x.to_string())?;
     let areas = root.split_evenly((panels.len().max(1), 1));
     let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
     for ((name, dists), area) in panels.iter().zip(areas.iter()) {
@@ -172,7 +278,7 @@ pub fn latency(
             .x_label_area_size(32)
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..6.0, (0.01..ymax).log_scale())
-            .map_err(|x| e(x.to_string()))?;
+            .map_err(|x| x.to_string())?;
         chart
             .configure_mesh()
             .x_desc("percentile")
@@ -186,8 +292,9 @@ pub fn latency(
                     .to_owned()
                     + "%"
             })
+            .y_label_formatter(&|v| log_tick(*v))
             .draw()
-            .map_err(|x| e(x.to_string()))?;
+            .map_err(|x| x.to_string())?;
         for (i, (label, pts)) in dists.iter().enumerate() {
             let c = colors[i % colors.len()];
             chart
@@ -195,7 +302,7 @@ pub fn latency(
                     pts.iter().map(|(q, v)| (to_x(*q), v.max(0.01))),
                     c,
                 ))
-                .map_err(|x| e(x.to_string()))?
+                .map_err(|x| x.to_string())?
                 .label(label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
         }
@@ -204,7 +311,37 @@ pub fn latency(
             .border_style(BLACK)
             .background_style(WHITE.mix(0.85))
             .draw()
-            .map_err(|x| e(x.to_string()))?;
+            .map_err(|x| x.to_string())?;
     }
-    root.present().map_err(|x| e(x.to_string()))
+    Ok(())
+}
+
+/// HdrHistogram-style percentile plot: latency (log scale) against the percentile on a log
+/// axis of 1 / (1 - p), one panel per group: `path` (SVG) and its PNG.
+pub fn latency(
+    path: &Path,
+    title: &str,
+    panels: &[(String, Vec<Distribution>)],
+) -> Result<(), PlotError> {
+    let size = (1200, 400 * panels.len().max(1) as u32);
+    both(path, size, |canvas| {
+        on_canvas!(canvas, |root| latency_on(&root, title, panels))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{log_tick, tick};
+
+    #[test]
+    fn ticks_read_as_people_write_them() {
+        assert_eq!(tick(34.0, 20.0, 40.0), "34");
+        assert_eq!(tick(1.5, 0.0, 2.0), "1.5");
+        assert_eq!(tick(0.002, -0.004, 0.004), "0.002");
+        assert_eq!(tick(2e-5, -4e-5, 4e-5), "2.0e-5");
+        assert_eq!(tick(0.0, -1.0, 1.0), "0");
+        assert_eq!(tick(250000.0, 0.0, 300000.0), "2.5e5");
+        assert_eq!(log_tick(0.01), "0.01");
+        assert_eq!(log_tick(100.0), "100");
+    }
 }

@@ -367,11 +367,11 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             },
             tracking,
             telemetry: tele,
-            plots: if plan.clock == ClockKind::Realtime {
+            plots: plots::with_png(if plan.clock == ClockKind::Realtime {
                 vec![track, torque, latency_plot]
             } else {
                 vec![track, torque]
-            },
+            }),
             wall_s: wall,
             timing: Some(timing),
         });

@@ -118,7 +118,7 @@ pub fn write_case(
         },
         tracking: run.tracking.clone(),
         telemetry: tele,
-        plots: vec![track, torque],
+        plots: plots::with_png(vec![track, torque]),
         wall_s,
         timing: None,
     })

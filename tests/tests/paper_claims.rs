@@ -149,8 +149,13 @@ fn default_profile_passes_a1_to_a5_a7_a8() {
             mcap.len()
         );
         for p in c["plots"].as_array().unwrap() {
-            let svg =
-                std::fs::read_to_string(dir.path().join("out").join(p.as_str().unwrap())).unwrap();
+            let path = dir.path().join("out").join(p.as_str().unwrap());
+            if path.extension().is_some_and(|e| e == "png") {
+                let png = std::fs::read(&path).unwrap();
+                assert!(png.starts_with(b"\x89PNG\r\n"), "{p}");
+                continue;
+            }
+            let svg = std::fs::read_to_string(&path).unwrap();
             assert!(svg.starts_with("<svg") && svg.contains("polyline"), "{p}");
         }
     }

@@ -133,3 +133,53 @@ fn completions_and_manual_page() {
     let o = supervisor(&["completions", "cmd.exe"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// Every SVG plot has a PNG next to it that decodes, has the plot's size and is not blank
+/// (its text drawn with the built-in font: this must hold on a machine without fonts).
+#[test]
+fn plots_come_as_png_too() {
+    let dir = Scratch::new("png");
+    let out = dir.arg("sim");
+    ok(&supervisor(&[
+        "sim",
+        "--controller",
+        "erf",
+        "--stiffness",
+        "10000",
+        "--out",
+        &out,
+    ]));
+    let r = read_json(&dir.path().join("sim/report.json"));
+    let plots: Vec<String> = r["cases"][0]["plots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap().to_owned())
+        .collect();
+    for (svg, size) in [("tracking.svg", (1200, 800)), ("torque.svg", (1200, 500))] {
+        let png = svg.replace(".svg", ".png");
+        assert!(
+            plots.iter().any(|p| p.ends_with(svg)) && plots.iter().any(|p| p.ends_with(&png)),
+            "{plots:?}"
+        );
+        let path = dir.path().join("sim/erf-k10000").join(&png);
+        let decoder =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+        let mut reader = decoder.read_info().expect("a PNG");
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).expect("decodes");
+        assert_eq!((info.width, info.height), size, "{png}");
+        let px = info.color_type.samples();
+        let pixels = &buf[..info.buffer_size()];
+        let inked = pixels
+            .chunks(px)
+            .filter(|p| p.iter().take(3).any(|c| *c < 200))
+            .count();
+        let total = (info.width * info.height) as usize;
+        // Curves, grid and text cover a few percent of the canvas; a blank or black one fails.
+        assert!(
+            inked > total / 100 && inked < total / 2,
+            "{png}: {inked} of {total} pixels inked"
+        );
+    }
+}
