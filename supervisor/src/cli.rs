@@ -113,6 +113,11 @@ pub struct RunArgs {
     /// Print the report (report.json) to stdout instead of the summary.
     #[arg(long)]
     pub json: bool,
+    /// Progress while the stack runs, on stderr: a bar with the trajectory time, the
+    /// innermost loop's misses and the watchdog trips (auto: on a terminal), plain lines
+    /// (every 5 s, or a quarter of a shorter run), or none.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub progress: crate::progress::ProgressMode,
 }
 
 /// The roles a stack can run, by process name.

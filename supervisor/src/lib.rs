@@ -13,6 +13,7 @@ pub mod outcome;
 pub mod outputs;
 pub mod plots;
 pub mod procfs;
+pub mod progress;
 pub mod report;
 pub mod review;
 pub mod run;

@@ -157,6 +157,19 @@ impl<'a> Monitor<'a> {
     ) -> Option<Ending> {
         ports.collect(stats);
         self.note_role_faults(stats);
+        if let Some(live) = &self.run.progress {
+            let inner = if self.run.controller.uses_current_loop() {
+                "current-loop"
+            } else {
+                "torque-loop"
+            };
+            let count = |role: &str, f: fn(&RoleStats) -> u64| stats.get(role).map_or(0, f);
+            live.set(
+                self.traj_s(now, ports).min(self.run.config.sim.duration),
+                count(inner, |s| s.deadline_misses),
+                count("plant", |s| s.watchdog_trips),
+            );
+        }
         if let Some(signal) = signals::received() {
             return Some(Ending::Interrupted { signal });
         }

@@ -38,6 +38,8 @@ pub struct RunPlan {
     pub attach_timeout: Duration,
     /// Faults to inject.
     pub faults: Vec<RoleFault>,
+    /// How progress is shown while the stack runs.
+    pub progress: crate::progress::ProgressMode,
 }
 
 /// Turns the command line into a plan, or a usage error; nothing is written.
@@ -111,6 +113,7 @@ pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
         external: args.external.clone(),
         attach_timeout: Duration::from_secs_f64(args.attach_timeout),
         faults: args.fault.clone(),
+        progress: args.progress,
     })
 }
 
@@ -264,6 +267,11 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         );
     }
     let started = Instant::now();
+    let display = crate::progress::Display::start(
+        plan.progress,
+        &format!("{} {}", plan.clock.name(), plan.controller.name()),
+        plan.config.sim.duration,
+    );
     let result = StackRun {
         id: &plan.stack_id,
         clock: plan.clock,
@@ -274,8 +282,10 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         plant_out: &case_out,
         wall_limit,
         attach_timeout: plan.attach_timeout,
+        progress: Some(display.live()),
     }
     .run()?;
+    drop(display);
     let wall = started.elapsed().as_secs_f64();
     let floor = floor_before.map(|(mut wakers, mut handoff)| {
         if result.ending == Ending::Completed {

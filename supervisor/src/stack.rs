@@ -125,6 +125,8 @@ pub struct StackRun<'a> {
     pub wall_limit: Duration,
     /// How long external roles may take to attach.
     pub attach_timeout: Duration,
+    /// Where the monitor shows its progress figures.
+    pub progress: Option<std::sync::Arc<crate::progress::Live>>,
 }
 
 /// How long a spawned role may take to open its ports.

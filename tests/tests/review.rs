@@ -183,3 +183,44 @@ fn plots_come_as_png_too() {
         );
     }
 }
+
+/// `run --progress lines` reports the trajectory time as it goes, on stderr; stdout keeps the
+/// summary alone.
+#[test]
+fn run_shows_progress_lines() {
+    let dir = Scratch::new("progress");
+    let id = stack_id("progress");
+    let out = dir.arg("out");
+    let o = supervisor(&[
+        "run",
+        "--clock",
+        "lockstep",
+        "--controller",
+        "sme",
+        "--duration",
+        "4",
+        "--progress",
+        "lines",
+        "--out",
+        &out,
+        "--stack-id",
+        &id,
+    ]);
+    let stdout = ok(&o);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let times: Vec<f64> = stderr
+        .lines()
+        .filter_map(|l| l.strip_prefix("lockstep sme: t "))
+        .map(|l| l.split(' ').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(!times.is_empty(), "no progress lines: {stderr}");
+    assert!(
+        times.windows(2).all(|w| w[0] <= w[1]) && times.iter().all(|t| *t <= 4.0),
+        "{times:?}"
+    );
+    assert!(
+        !stdout.contains("lockstep sme: t "),
+        "progress went to stdout"
+    );
+    fjstack_tests::assert_clean(&id);
+}
