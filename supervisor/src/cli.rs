@@ -118,6 +118,14 @@ pub struct RunArgs {
     /// (every 5 s, or a quarter of a shorter run), or none.
     #[arg(long, value_enum, default_value = "auto")]
     pub progress: crate::progress::ProgressMode,
+    /// Serve the running stack over the Foxglove WebSocket protocol at ADDR (HOST:PORT,
+    /// default 127.0.0.1:8765; port 0 picks a free one): telemetry, per-role timing, state.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR, value_parser = parse_live)]
+    pub live: Option<String>,
+}
+
+fn parse_live(s: &str) -> Result<String, String> {
+    crate::live::parse_addr(s).map(|_| s.to_owned())
 }
 
 /// The roles a stack can run, by process name.

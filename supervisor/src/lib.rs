@@ -7,6 +7,7 @@ pub mod cli;
 pub mod criteria;
 pub mod ending;
 pub mod feasibility;
+pub mod live;
 pub mod liveness;
 pub mod monitor;
 pub mod outcome;

@@ -40,6 +40,8 @@ pub struct RunPlan {
     pub faults: Vec<RoleFault>,
     /// How progress is shown while the stack runs.
     pub progress: crate::progress::ProgressMode,
+    /// Live view address (`--live`).
+    pub live: Option<String>,
 }
 
 /// Turns the command line into a plan, or a usage error; nothing is written.
@@ -114,6 +116,7 @@ pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
         attach_timeout: Duration::from_secs_f64(args.attach_timeout),
         faults: args.fault.clone(),
         progress: args.progress,
+        live: args.live.clone(),
     })
 }
 
@@ -283,6 +286,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         wall_limit,
         attach_timeout: plan.attach_timeout,
         progress: Some(display.live()),
+        live: plan.live.clone(),
     }
     .run()?;
     drop(display);

@@ -127,6 +127,8 @@ pub struct StackRun<'a> {
     pub attach_timeout: Duration,
     /// Where the monitor shows its progress figures.
     pub progress: Option<std::sync::Arc<crate::progress::Live>>,
+    /// Serve a live view at this address (`run --live`).
+    pub live: Option<String>,
 }
 
 /// How long a spawned role may take to open its ports.
@@ -214,6 +216,18 @@ impl StackRun<'_> {
             stats,
             outputs,
         };
+        let live = match &self.live {
+            Some(addr) => {
+                let names: Vec<&str> = self.roles.iter().map(|r| r.name).collect();
+                Some(crate::live::LiveView::start(
+                    addr,
+                    self.id,
+                    &names,
+                    self.config,
+                )?)
+            }
+            None => None,
+        };
         let mut roles = Vec::new();
         let mut result = RunResult {
             ending: Ending::Completed,
@@ -225,6 +239,7 @@ impl StackRun<'_> {
         };
         if let Err(e) = self.spawn_all(&mut roles) {
             self.stop(&mut ports, &mut roles, &mut result, ControlCommand::Stop);
+            drop(live);
             self.teardown(ports, &roles);
             return Err(e);
         }
@@ -259,6 +274,8 @@ impl StackRun<'_> {
                 f.detail = format!("{}; its last words: {line}", f.detail);
             }
         }
+        // The live view's node goes before the stack's files do.
+        drop(live);
         result.leftover_files = self.teardown(ports, &roles);
         Ok(result)
     }
