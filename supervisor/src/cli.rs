@@ -190,6 +190,10 @@ pub struct SimArgs {
     /// Print the report (report.json) to stdout instead of the summary.
     #[arg(long)]
     pub json: bool,
+    /// Progress over the cases, on stderr: a bar once the run has taken a second (auto: on a
+    /// terminal), a line per finished case, or none.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub progress: crate::progress::ProgressMode,
 }
 
 /// Options of `check-config`.

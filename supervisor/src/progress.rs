@@ -130,3 +130,70 @@ fn draw(mode: ProgressMode, what: &str, duration_s: f64, live: &Live) {
         }
     }
 }
+
+/// Progress over the cases of `sim`: a bar that appears once the run has taken a second (a
+/// short run shows nothing), or a line per finished case. Shared by the worker threads.
+pub struct Cases {
+    mode: ProgressMode,
+    bar: indicatif::ProgressBar,
+    started: std::time::Instant,
+    shown: AtomicBool,
+    total: usize,
+}
+
+impl Cases {
+    /// Progress over `total` cases.
+    pub fn start(mode: ProgressMode, total: usize) -> Self {
+        let mode = match mode {
+            ProgressMode::Auto if std::io::stderr().is_terminal() => ProgressMode::Bar,
+            ProgressMode::Auto => ProgressMode::None,
+            m => m,
+        };
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(total as u64),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("sim [{bar:30}] {pos}/{len} {msg}")
+        {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        Self {
+            mode,
+            bar,
+            started: std::time::Instant::now(),
+            shown: AtomicBool::new(false),
+            total,
+        }
+    }
+
+    /// A case has finished.
+    pub fn case_done(&self, name: &str) {
+        self.bar.inc(1);
+        match self.mode {
+            ProgressMode::Bar => {
+                if self.started.elapsed() >= Duration::from_secs(1)
+                    && !self.shown.swap(true, Relaxed)
+                {
+                    self.bar
+                        .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                }
+                self.bar.set_message(format!("{name} done"));
+            }
+            ProgressMode::Lines => {
+                eprintln!(
+                    "sim: {}/{} cases done ({name})",
+                    self.bar.position(),
+                    self.total
+                );
+            }
+            _ => {}
+        }
+    }
+}
+
+impl Drop for Cases {
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
+    }
+}

@@ -22,6 +22,8 @@ pub struct SimPlan {
     pub cases: Vec<(Controller, Config)>,
     /// Output directory.
     pub out: PathBuf,
+    /// How progress over the cases is shown.
+    pub progress: crate::progress::ProgressMode,
 }
 
 /// Turns the command line into a plan, or a usage error; nothing is written.
@@ -37,6 +39,7 @@ pub fn plan(args: &SimArgs) -> Result<SimPlan, UsageError> {
         config,
         cases,
         out: args.out.clone(),
+        progress: args.progress,
     })
 }
 
@@ -46,6 +49,7 @@ pub fn run_cases(plan: &SimPlan) -> Vec<(CaseRun, f64)> {
         .map_or(1, |n| n.get())
         .min(plan.cases.len());
     let next = AtomicUsize::new(0);
+    let cases_done = crate::progress::Cases::start(plan.progress, plan.cases.len());
     let results: Mutex<Vec<Option<(CaseRun, f64)>>> = Mutex::new(vec![None; plan.cases.len()]);
     std::thread::scope(|s| {
         for _ in 0..workers.max(1) {
@@ -57,6 +61,7 @@ pub fn run_cases(plan: &SimPlan) -> Vec<(CaseRun, f64)> {
                 let start = Instant::now();
                 let run = run_case(cfg, *ctrl);
                 let wall = start.elapsed().as_secs_f64();
+                cases_done.case_done(&format!("{} k = {}", ctrl.name(), cfg.plant.stiffness[0]));
                 results
                     .lock()
                     .expect("no worker panics while holding the lock")[i] = Some((run, wall));

@@ -224,3 +224,26 @@ fn run_shows_progress_lines() {
     );
     fjstack_tests::assert_clean(&id);
 }
+
+/// `sim --progress lines` says each finished case on stderr.
+#[test]
+fn sim_shows_progress_lines() {
+    let dir = Scratch::new("simprogress");
+    let o = supervisor(&[
+        "sim",
+        "--controller",
+        "erf",
+        "--progress",
+        "lines",
+        "--out",
+        &dir.arg("out"),
+    ]);
+    ok(&o);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let done: Vec<&str> = stderr.lines().filter(|l| l.starts_with("sim: ")).collect();
+    assert_eq!(done.len(), 2, "{stderr}");
+    assert!(
+        done.iter().any(|l| l.contains("2/2 cases done")),
+        "{stderr}"
+    );
+}
