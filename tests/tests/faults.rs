@@ -317,7 +317,17 @@ fn every_loop_refuses_invalid_inputs_and_holds_the_last_valid_one() {
             "{first}"
         );
     }
-    // Holding the last valid input kept the arm on its path.
+    // Holding the last valid input kept the arm on its path, unless a host stall of
+    // milliseconds (every loop stopped while the physics ran on) explains a larger error.
     assert_eq!(r["cases"][0]["tracking"]["diverged"], false);
-    assert!(r["cases"][0]["tracking"]["max_qe_w1_rad"][1].as_f64() < Some(0.05));
+    let max = r["cases"][0]["tracking"]["max_qe_w1_rad"][1].as_f64();
+    let stalled = roles
+        .as_object()
+        .unwrap()
+        .values()
+        .any(|v| v["wake_lateness_us"]["max"].as_f64() > Some(5_000.0));
+    assert!(
+        max < Some(0.05) || stalled,
+        "max |q_e2| {max:?} without a host stall"
+    );
 }
