@@ -69,10 +69,14 @@ fn json_schema() -> String {
 }
 
 /// The MCAP file of a recording: schema `fjstack.TelemetryRow` (JSON Schema), one JSON
-/// message per row on [`TOPIC`], log and publish time the row's trajectory time (ns).
+/// message per row on [`TOPIC`], log and publish time the row's trajectory time (ns), in
+/// zstd-compressed chunks.
 pub fn to_mcap(rows: &[TelemetryRow]) -> Result<Vec<u8>, mcap::McapError> {
+    // zstd-compressed chunks: the JSON rows shrink several times over, and every MCAP reader
+    // (Foxglove, PlotJuggler, the mcap CLI) decompresses them.
     let mut w = mcap::WriteOptions::new()
         .library("fjstack")
+        .compression(Some(mcap::Compression::Zstd))
         .create(std::io::Cursor::new(Vec::new()))?;
     let schema = w.add_schema(
         "fjstack.TelemetryRow",

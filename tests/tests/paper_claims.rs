@@ -143,11 +143,16 @@ fn default_profile_passes_a1_to_a5_a7_a8() {
         // The MCAP recording next to it holds the same rows.
         let mcap = std::fs::read(tele.with_extension("mcap")).unwrap();
         assert!(mcap.starts_with(b"\x89MCAP0\r\n"), "MCAP magic");
-        assert!(
-            mcap.len() > rows * 400,
-            "{} bytes for {rows} rows",
-            mcap.len()
-        );
+        // Compressed chunks, smaller than the CSV, that decode to one JSON message per row.
+        assert!(mcap.len() < text.len(), "{} bytes of MCAP", mcap.len());
+        let messages: Vec<_> = mcap::MessageStream::new(&mcap)
+            .expect("a readable MCAP file")
+            .map(|m| m.expect("a message"))
+            .collect();
+        assert_eq!(messages.len(), rows);
+        let last: serde_json::Value = serde_json::from_slice(&messages[rows - 1].data).unwrap();
+        let csv_last = text.lines().last().unwrap().split(',').next().unwrap();
+        assert_eq!(last["t_s"].as_f64(), csv_last.parse::<f64>().ok(), "{last}");
         for p in c["plots"].as_array().unwrap() {
             let path = dir.path().join("out").join(p.as_str().unwrap());
             if path.extension().is_some_and(|e| e == "png") {
