@@ -16,6 +16,17 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// The port the live view of `sup` listens on, as the supervisor prints it.
+fn live_port(sup: &mut Supervised) -> u16 {
+    sup.wait_for_line("live view on", Duration::from_secs(60));
+    sup.stderr()
+        .lines()
+        .find_map(|l| l.split("(port ").nth(1))
+        .and_then(|r| r.split(')').next())
+        .and_then(|p| p.parse().ok())
+        .expect("the port on stderr")
+}
+
 /// Connects to `port` and collects, per topic, the decoded JSON messages for `window`.
 fn listen(port: u16, window: Duration) -> BTreeMap<String, Vec<Value>> {
     let mut req = format!("ws://127.0.0.1:{port}")
@@ -95,14 +106,7 @@ fn a_client_sees_the_stack_live_and_changes_nothing_in_lockstep() {
         "--stack-id",
         &id,
     ]);
-    sup.wait_for_line("live view on", Duration::from_secs(60));
-    let port: u16 = sup
-        .stderr()
-        .lines()
-        .find_map(|l| l.split("(port ").nth(1))
-        .and_then(|r| r.split(')').next())
-        .and_then(|p| p.parse().ok())
-        .expect("the port on stderr");
+    let port = live_port(&mut sup);
     let got = listen(port, Duration::from_millis(2500));
     let (status, err) = sup.finish(Duration::from_secs(120));
     assert!(status.success(), "{err}");
@@ -183,14 +187,7 @@ fn a_client_sees_a_realtime_stack_live() {
         "--stack-id",
         &id,
     ]);
-    sup.wait_for_line("live view on", Duration::from_secs(60));
-    let port: u16 = sup
-        .stderr()
-        .lines()
-        .find_map(|l| l.split("(port ").nth(1))
-        .and_then(|r| r.split(')').next())
-        .and_then(|p| p.parse().ok())
-        .expect("the port on stderr");
+    let port = live_port(&mut sup);
     sup.wait_running();
     let got = listen(port, Duration::from_millis(2500));
     let (status, err) = sup.finish(Duration::from_secs(120));
