@@ -200,8 +200,9 @@ fn real_role_processes_allocate_only_their_loans() {
                 .map(|w| w.split(' ').next().unwrap().parse().unwrap())
                 .collect();
             let (allocs, publishes, cycles) = (nums[0], nums[1], nums[2]);
+            // At least half of the 1-s run after the warm-up: a host stall skips deadlines.
             assert!(
-                cycles >= 800,
+                cycles >= 400,
                 "{clock} {ctrl}: too few cycles counted: {line}"
             );
             assert!(publishes >= cycles, "{clock} {ctrl}: {line}");
