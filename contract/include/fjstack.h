@@ -82,9 +82,38 @@
 #define fjstack_HISTORY_SIZE 1
 
 /**
- * Subscriber queue depth: holds the samples still in transit under the lockstep schedule.
+ * Subscriber queue depth of the control and statistics services, and of a loop's
+ * subscriber on a data service: holds the samples still in transit under the lockstep
+ * schedule.
  */
 #define fjstack_SUBSCRIBER_MAX_BUFFER_SIZE 4
+
+/**
+ * Subscriber queue depth the four data services ([`DATA`]) allow: the recorder's, about
+ * 100 ms of sensor samples at 20 kHz, so that a recorder that is descheduled for a host
+ * stall still sees every sample. Loops subscribe with [`SUBSCRIBER_MAX_BUFFER_SIZE`].
+ */
+#define fjstack_DATA_MAX_BUFFER_SIZE 2048
+
+/**
+ * Base ticks between two lockstep waits for the recorder (its queues hold 32 times more).
+ */
+#define fjstack_RECORDER_SYNC_TICKS 64
+
+/**
+ * Event id on [`RECORDER`]: take what has come.
+ */
+#define fjstack_RECORDER_DRAIN 0
+
+/**
+ * Event id on [`RECORDER`]: the plant has published its last sample.
+ */
+#define fjstack_RECORDER_FINAL 1
+
+/**
+ * The recorder's id on the `done` event.
+ */
+#define fjstack_RECORDER_DONE_ID 6
 
 /**
  * Publishers per service.
@@ -479,6 +508,11 @@ typedef struct {
    */
   fjstack_HistSummary hists[fjstack_HIST_COUNT];
 } fjstack_RoleStats;
+
+/**
+ * The data services: samples, setpoints and commands, which the recorder takes in full.
+ */
+#define fjstack_DATA { fjstack_SENSORS, fjstack_TORQUE_SETPOINT, fjstack_CURRENT_SETPOINT, fjstack_SWITCH_COMMAND, }
 
 /* Services: "fjstack/<stack-id>/<service>"; iceoryx2 resource prefix fjstack_RESOURCE_PREFIX "<stack-id>_". See docs/CONTRACT.md. */
 #define fjstack_SERVICE_SENSORS "sensors"

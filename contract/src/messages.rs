@@ -379,8 +379,28 @@ pub mod services {
     // a bridge written against iceoryx2's C or C++ API must use the same.
     /// Samples a late subscriber receives on connecting.
     pub const HISTORY_SIZE: usize = 1;
-    /// Subscriber queue depth: holds the samples still in transit under the lockstep schedule.
+    /// Subscriber queue depth of the control and statistics services, and of a loop's
+    /// subscriber on a data service: holds the samples still in transit under the lockstep
+    /// schedule.
     pub const SUBSCRIBER_MAX_BUFFER_SIZE: usize = 4;
+    /// Subscriber queue depth the four data services ([`DATA`]) allow: the recorder's, about
+    /// 100 ms of sensor samples at 20 kHz, so that a recorder that is descheduled for a host
+    /// stall still sees every sample. Loops subscribe with [`SUBSCRIBER_MAX_BUFFER_SIZE`].
+    pub const DATA_MAX_BUFFER_SIZE: usize = 2048;
+    /// The data services: samples, setpoints and commands, which the recorder takes in full.
+    pub const DATA: [&str; 4] = [SENSORS, TORQUE_SETPOINT, CURRENT_SETPOINT, SWITCH_COMMAND];
+    /// The recorder's event service (`tick/recorder`): in lockstep the plant wakes it every
+    /// [`RECORDER_SYNC_TICKS`] base ticks with id [`RECORDER_DRAIN`] and waits for its `done`
+    /// ([`RECORDER_DONE_ID`]), and once at the end of any run with id [`RECORDER_FINAL`].
+    pub const RECORDER: &str = "tick/recorder";
+    /// Base ticks between two lockstep waits for the recorder (its queues hold 32 times more).
+    pub const RECORDER_SYNC_TICKS: u64 = 64;
+    /// Event id on [`RECORDER`]: take what has come.
+    pub const RECORDER_DRAIN: usize = 0;
+    /// Event id on [`RECORDER`]: the plant has published its last sample.
+    pub const RECORDER_FINAL: usize = 1;
+    /// The recorder's id on the `done` event.
+    pub const RECORDER_DONE_ID: usize = 6;
     /// Publishers per service.
     pub const MAX_PUBLISHERS: usize = 2;
     /// Subscribers per service.

@@ -6,11 +6,8 @@
 
 pub mod dynamics;
 pub mod plant;
-pub mod record;
 pub mod role;
-pub mod telemetry;
 
 pub use dynamics::{Dynamics, State};
 pub use plant::{Plant, SensorReadings};
-pub use record::{Recorder, TelemetryRow, Tracking};
 pub use role::PlantRole;

@@ -1,9 +1,11 @@
 //! The plant on simulated time. At base tick k it publishes the sensor sample, wakes every
 //! role due at k, waits until each has notified `done` and the switch command for k is in,
 //! applies it over [t_k, t_k+1) and integrates. A role that never delivers stops simulated
-//! time: the supervisor sees the stall and names the role it waits for.
+//! time: the supervisor sees the stall and names the role it waits for. Every
+//! `RECORDER_SYNC_TICKS` ticks the recorder is one of the roles waited for, so that it never
+//! falls so far behind that its queues overflow.
 
-use crate::run::{note_refusals, PlantRun, Ports};
+use crate::run::{finite, note_refusals, sync_recorder, PlantRun, Ports};
 use fjstack_contract::messages::{services, ControlCommand, EndReason, RoleId, SwitchCommand};
 use fjstack_runtime::ports;
 use fjstack_runtime::process::{done_id, RoleError, RoleProcess};
@@ -26,7 +28,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
     let wake_position = tick("position-loop")?;
     let wake_torque = tick("torque-loop")?;
     let wake_current = tick("current-loop")?;
-    let done = p.stack.listener(services::DONE)?;
+    let done = &ports.done;
     if p.wait_for_run()?.is_none() {
         return Ok(EndReason::Stopped);
     }
@@ -52,22 +54,29 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
             ports::notify(&wake_current, 0)?;
             expected |= 1 << done_id(RoleId::Current);
         }
-        let cmd = match wait_for_tick(p, ports, &done, k, expected)? {
+        if k % services::RECORDER_SYNC_TICKS == 0
+            && ports::notify_count(&ports.recorder, services::RECORDER_DRAIN)? > 0
+        {
+            expected |= 1 << services::RECORDER_DONE_ID;
+        }
+        let cmd = match wait_for_tick(p, ports, done, k, expected)? {
             Waited::Command(c) => c,
             Waited::Told(c) => return Ok(told(p, run, c, t)),
         };
-        ports::drain(&ports.setpoints, |sp| run.recorder.on_setpoint(sp))?;
         run.plant.command(&cmd);
         p.stats.cycles += 1;
         p.hot_path_cycle();
         note_refusals(&mut p.stats.rejected_inputs, run.plant.rejected());
-        if !run.recorder.on_tick(&s, &cmd, run.circle.angles_at(s.t)) {
+        if !finite(&s) {
+            sync_recorder(p, ports, services::RECORDER_FINAL, Duration::from_secs(5))?;
             return Ok(EndReason::Diverged);
         }
         run.plant.advance(dt, nsub);
     }
     // Before the ports drop (iceoryx2 allocates while it takes them down).
     p.end_hot_path();
+    // The recorder has every sample and command before the plant says it is done.
+    sync_recorder(p, ports, services::RECORDER_FINAL, Duration::from_secs(5))?;
     Ok(EndReason::Finished)
 }
 

@@ -6,8 +6,8 @@
 
 use crate::live::LivePlant;
 use crate::lockstep::told;
-use crate::run::{note_refusals, PlantRun, Ports};
-use fjstack_contract::messages::{hist, EndReason};
+use crate::run::{finite, note_refusals, sync_recorder, PlantRun, Ports};
+use fjstack_contract::messages::{hist, services, EndReason};
 use fjstack_runtime::ports;
 use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Periodic};
@@ -76,15 +76,11 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         p.cycle_io(faults).publish(&ports.sensors, s)?;
         p.timers
             .record(hist::COMPUTE, monotonic_ns() - wake.woke_ns);
-        ports::drain(&ports.setpoints, |sp| run.recorder.on_setpoint(sp))?;
         p.stats.cycles += 1;
         p.hot_path_cycle();
         p.stats.watchdog_trips = live.trips;
         note_refusals(&mut p.stats.rejected_inputs, live.plant.rejected());
-        if !run
-            .recorder
-            .on_tick(&s, &live.in_force, run.circle.angles_at(t))
-        {
+        if !finite(&s) {
             break EndReason::Diverged;
         }
         if let Some(c) = p.told_to_stop()? {
@@ -102,6 +98,13 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         }
     };
     p.end_hot_path();
+    // The recorder takes what is queued before the plant says it is done.
+    sync_recorder(
+        p,
+        ports,
+        services::RECORDER_FINAL,
+        std::time::Duration::from_secs(1),
+    )?;
     p.write_hlog("plant", traj_s(live.last_ns))?;
     p.stats.watchdog_trips = live.trips;
     for &ns in &live.trip_ns {

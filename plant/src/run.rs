@@ -1,20 +1,21 @@
 //! Ports, clocks and outputs of the plant process.
 //!
 //! Lockstep (`lockstep.rs`): the plant owns simulated time. Real time (`realtime.rs`): on its
-//! own timer it integrates up to the present with the switch states in force. Either way it
-//! records the tracking figures, the telemetry and the inverter events of the run, and writes
-//! them into its output directory when the run ends, however it ends.
+//! own timer it integrates up to the present with the switch states in force. The recording
+//! (telemetry, tracking figures, cascade latency) is the supervisor's recorder's, taken from
+//! the services; the plant writes only what no other process can know, its inverters' events
+//! (`events.json`), when the run ends, however it ends.
 
 use crate::{lockstep, realtime};
-use fjstack_contract::messages::{
-    services, EndReason, RoleId, SensorSample, SwitchCommand, TorqueSetpoint,
-};
+use fjstack_contract::messages::{services, EndReason, RoleId, SensorSample, SwitchCommand};
 use fjstack_contract::trajectory::Circle;
-use fjstack_plant::{telemetry, Plant, PlantRole, Recorder};
-use fjstack_runtime::ports::{Pub, Sub};
-use fjstack_runtime::process::{ClockKind, RoleError, RoleProcess};
+use fjstack_plant::{Plant, PlantRole};
+use fjstack_runtime::ports::{self, EventListener, EventNotifier, Pub, Sub};
+use fjstack_runtime::process::{RoleError, RoleProcess};
+use fjstack_runtime::{monotonic_ns, process::ClockKind};
 use serde::Serialize;
 use std::path::Path;
+use std::time::Duration;
 
 /// The plant's ports.
 pub struct Ports {
@@ -23,8 +24,10 @@ pub struct Ports {
     /// Switch commands in (a few buffered: a plant that sleeps or is preempted between its
     /// ticks still applies each at its own instant).
     pub commands: Sub<SwitchCommand>,
-    /// Torque setpoints in (for the recorder).
-    pub setpoints: Sub<TorqueSetpoint>,
+    /// Wakes the supervisor's recorder (`tick/recorder`).
+    pub recorder: EventNotifier,
+    /// The roles' and the recorder's `done` (lockstep; the recorder's alone in real time).
+    pub done: EventListener,
 }
 
 /// Watchdog trips whose times are kept (the count goes on beyond).
@@ -67,12 +70,41 @@ impl Events {
 pub struct PlantRun {
     /// The plant and its switch states.
     pub plant: PlantRole,
-    /// Figures and telemetry.
-    pub recorder: Recorder,
     /// Inverter events.
     pub events: Events,
-    /// The reference (for the recorder only).
-    pub circle: Circle,
+}
+
+/// Whether a sensor sample is finite: a plant whose integration blew up stops the run
+/// (whether the link error has left its limit is the recorder's to judge).
+pub fn finite(s: &SensorSample) -> bool {
+    s.q.iter()
+        .chain(&s.dq)
+        .chain(&s.tau)
+        .chain(&s.i_q)
+        .chain(&s.i_d)
+        .all(|v| v.is_finite())
+}
+
+/// Wakes the recorder with `id` and, if one listens, waits until it has taken what was
+/// published (at most `timeout`: a recorder that is gone does not hold the plant).
+pub fn sync_recorder(
+    p: &RoleProcess,
+    ports: &Ports,
+    id: usize,
+    timeout: Duration,
+) -> Result<(), RoleError> {
+    if ports::notify_count(&ports.recorder, id)? == 0 {
+        return Ok(());
+    }
+    let until = monotonic_ns() + timeout.as_nanos() as u64;
+    while monotonic_ns() < until {
+        let got = ports::wait_events(&ports.done, Duration::from_millis(20))?;
+        if got & (1 << services::RECORDER_DONE_ID) != 0 {
+            return Ok(());
+        }
+        p.check_supervisor(monotonic_ns())?;
+    }
+    Ok(())
 }
 
 pub fn run() -> Result<(), RoleError> {
@@ -82,17 +114,15 @@ pub fn run() -> Result<(), RoleError> {
         commands: p
             .stack
             .subscriber::<SwitchCommand>(services::SWITCH_COMMAND)?,
-        setpoints: p
-            .stack
-            .subscriber::<TorqueSetpoint>(services::TORQUE_SETPOINT)?,
+        recorder: p.stack.notifier(services::RECORDER)?,
+        done: p.stack.listener(services::DONE)?,
     };
     let config = p.config.clone();
+    // The arm starts on the trajectory.
     let circle = Circle::new(config.trajectory.clone(), config.plant.link_length);
     let mut run = PlantRun {
         plant: PlantRole::new(Plant::new(config.plant.clone(), circle.at(0.0).q)),
-        recorder: Recorder::new(&config),
         events: Events::new(),
-        circle,
     };
     let result = match p.args.clock {
         ClockKind::Lockstep => lockstep::run(&mut p, &ports, &mut run),
@@ -143,18 +173,8 @@ fn write_outputs(out: &Path, run: PlantRun) -> Result<(), RoleError> {
         move |e| RoleError::Io(what, e)
     };
     std::fs::create_dir_all(out).map_err(io(out))?;
-    let (tracking, rows) = run.recorder.finish();
-    let tele = out.join("telemetry.csv");
-    std::fs::write(&tele, telemetry::to_csv(&rows)).map_err(io(&tele))?;
-    let mcap = out.join("telemetry.mcap");
-    let bytes = telemetry::to_mcap(&rows).map_err(|e| io(&mcap)(std::io::Error::other(e)))?;
-    std::fs::write(&mcap, bytes).map_err(io(&mcap))?;
     let ev = out.join("events.json");
     let json = serde_json::to_string(&run.events).expect("events serialise");
     std::fs::write(&ev, json).map_err(io(&ev))?;
-    // Last: the supervisor takes the tracking figures as the sign that the rest is written.
-    let tr = out.join("tracking.json");
-    let json = serde_json::to_string_pretty(&tracking).expect("tracking serialises");
-    std::fs::write(&tr, json).map_err(io(&tr))?;
     Ok(())
 }

@@ -81,6 +81,7 @@ pub struct CycleIo<'a> {
     /// [`MAX_CATCH_UP`]). A law with state steps that many times on the sample, so that its
     /// integrators, filters and observers keep to real time; the last step's output is sent.
     pub periods: u32,
+    published: &'a mut u64,
     silence: bool,
     garbage: bool,
 }
@@ -91,6 +92,7 @@ impl<'a> CycleIo<'a> {
         timers: &'a mut Timers,
         rejected: &'a mut u64,
         first: &'a mut Option<Refusal>,
+        published: &'a mut u64,
         faults: FaultStep,
     ) -> Self {
         Self {
@@ -98,6 +100,7 @@ impl<'a> CycleIo<'a> {
             rejected,
             first,
             periods: 1,
+            published,
             silence: faults.silence,
             garbage: faults.garbage,
         }
@@ -116,8 +119,11 @@ impl<'a> CycleIo<'a> {
         }
     }
 
-    /// Stamps `value` with CLOCK_MONOTONIC now and publishes it, unless an injected fault
-    /// silences this role (nothing is sent) or makes it publish garbage (a wrong protocol).
+    /// Numbers `value` as this role's next sample, stamps it with CLOCK_MONOTONIC now and
+    /// publishes it, unless an injected fault silences this role (nothing is sent) or makes
+    /// it publish garbage (a wrong protocol). The law's own count is replaced: a law that
+    /// stepped several periods in one cycle still sends one sample, and the sequence of what
+    /// reaches the wire has no gap unless a subscriber lost a sample.
     #[inline]
     pub fn publish<T>(&mut self, p: &Pub<T>, mut value: T) -> Result<(), PortError>
     where
@@ -126,6 +132,8 @@ impl<'a> CycleIo<'a> {
         if self.silence {
             return Ok(());
         }
+        *self.published += 1;
+        value.header_mut().seq = *self.published;
         if self.garbage {
             value.header_mut().protocol = GARBAGE_PROTOCOL;
         }
@@ -140,6 +148,7 @@ impl RoleProcess {
             &mut self.timers,
             &mut self.stats.rejected_inputs,
             &mut self.first_refusal,
+            &mut self.published,
             faults,
         )
     }

@@ -56,6 +56,8 @@ pub type Pub<T> = Publisher<ipc::Service, T, ()>;
 pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
 /// Listener of an iceoryx2 IPC event service.
 pub type EventListener = Listener<ipc::Service>;
+/// Notifier of an iceoryx2 IPC event service.
+pub type EventNotifier = Notifier<ipc::Service>;
 
 /// One process's view of a stack.
 pub struct Stack {
@@ -135,7 +137,11 @@ impl Stack {
             .max_subscribers(services::MAX_SUBSCRIBERS)
             .max_nodes(services::MAX_NODES)
             .history_size(services::HISTORY_SIZE)
-            .subscriber_max_buffer_size(services::SUBSCRIBER_MAX_BUFFER_SIZE)
+            .subscriber_max_buffer_size(if services::DATA.contains(&service) {
+                services::DATA_MAX_BUFFER_SIZE
+            } else {
+                services::SUBSCRIBER_MAX_BUFFER_SIZE
+            })
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err(format!("service {service}"))(&e))
@@ -153,13 +159,23 @@ impl Stack {
             .map_err(|e| err(format!("publisher {service}"))(&e))
     }
 
-    /// A subscriber on `service`.
+    /// A subscriber on `service` that queues [`services::SUBSCRIBER_MAX_BUFFER_SIZE`] samples.
     pub fn subscriber<T: Debug + Copy + ZeroCopySend + 'static>(
         &self,
         service: &str,
     ) -> Result<Sub<T>, PortError> {
+        self.subscriber_queued(service, services::SUBSCRIBER_MAX_BUFFER_SIZE)
+    }
+
+    /// A subscriber on `service` that queues `depth` samples (at most the service's maximum).
+    pub fn subscriber_queued<T: Debug + Copy + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+        depth: usize,
+    ) -> Result<Sub<T>, PortError> {
         self.pubsub::<T>(service)?
             .subscriber_builder()
+            .buffer_size(depth)
             .create()
             .map_err(|e| err(format!("subscriber {service}"))(&e))
     }
@@ -275,9 +291,14 @@ pub fn take_events(l: &Listener<ipc::Service>) -> Result<u8, PortError> {
 /// Notifies `n` with event id `id` (0-7).
 #[inline]
 pub fn notify(n: &Notifier<ipc::Service>, id: usize) -> Result<(), PortError> {
+    notify_count(n, id).map(|_| ())
+}
+
+/// Notifies `n` with event id `id` (0-7); returns how many listeners were notified.
+#[inline]
+pub fn notify_count(n: &Notifier<ipc::Service>, id: usize) -> Result<usize, PortError> {
     n.notify_with_custom_event_id(EventId::new(id))
-        .map_err(|e| err("notify")(&e))?;
-    Ok(())
+        .map_err(|e| err("notify")(&e))
 }
 
 /// Directories where iceoryx2 keeps a stack's files.

@@ -124,6 +124,9 @@ pub struct RoleProcess {
     /// The first input sample this role refused, reported when it ends: printing on the
     /// real-time thread could block it on a full stderr pipe.
     pub first_refusal: Option<crate::cycles::Refusal>,
+    /// Samples this role has published: the next one's sequence number is one more, so that
+    /// a gap tells a subscriber it lost samples.
+    pub published: u64,
     name: String,
     /// CLOCK_MONOTONIC of the newest control sample (ns).
     last_control_ns: Cell<u64>,
@@ -171,6 +174,7 @@ impl RoleProcess {
             timers,
             faults,
             first_refusal: None,
+            published: 0,
             alloc_report: std::env::var_os("FJSTACK_ALLOC_REPORT").is_some(),
             name: name.to_owned(),
             last_control_ns: Cell::new(crate::clock::monotonic_ns()),

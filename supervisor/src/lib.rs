@@ -15,6 +15,7 @@ pub mod outputs;
 pub mod plots;
 pub mod procfs;
 pub mod progress;
+pub mod recording;
 pub mod report;
 pub mod review;
 pub mod run;

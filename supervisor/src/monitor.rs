@@ -194,6 +194,10 @@ impl<'a> Monitor<'a> {
             }
         };
         self.perform_faults(now, ports, roles);
+        if ports.recorder.as_ref().is_some_and(|r| r.diverged()) {
+            // The link error left its limit: the run is over, its figures say diverged.
+            return Some(Ending::Completed);
+        }
         if now < self.epoch_ns || self.plant_finishing(ports, stats) {
             return None;
         }

@@ -3,7 +3,7 @@
 //! the latency distributions of a real-time run. The PNG's text is drawn with a font built
 //! into the binary (DejaVu Sans), so it is readable on a machine without fonts.
 
-use fjstack_plant::TelemetryRow;
+use fjstack_recorder::TelemetryRow;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};

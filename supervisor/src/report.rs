@@ -3,7 +3,7 @@
 use crate::criteria::Verdict;
 use serde::{Deserialize, Serialize};
 
-pub use fjstack_plant::Tracking;
+pub use fjstack_recorder::Tracking;
 
 /// Schema identifier written into every report.
 pub const SCHEMA: &str = "fjstack.report.v2";
@@ -171,6 +171,63 @@ pub struct CaseReport {
     /// Timing of the roles (multi-process runs only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<Timing>,
+    /// What the recorder took from the services (multi-process runs only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<RecordingReport>,
+}
+
+/// What the supervisor's recorder took from the services: whatever it missed is counted here,
+/// never guessed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordingReport {
+    /// Sensor samples.
+    pub sensors: Received,
+    /// Torque setpoints.
+    pub torque_setpoints: Received,
+    /// Commands that act on the plant (switch commands).
+    pub commands: Received,
+    /// Telemetry rows lost with missed sensor samples (at the telemetry rate).
+    pub missed_telemetry_rows: u64,
+    /// Gaps between consecutive commands longer than the inverter watchdog's window, as the
+    /// wire shows them: the trips the controller caused (a plant that is late causes others,
+    /// which only it can count).
+    pub command_silences: u64,
+    /// Trajectory times at which those watchdogs ran out (s; the first 100,000).
+    pub command_silence_t_s: Vec<f64>,
+}
+
+/// What the recorder received of one service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Received {
+    /// Valid samples taken.
+    pub received: u64,
+    /// Samples published that never reached the recorder (sequence gaps).
+    pub missed: u64,
+    /// Samples refused (protocol version or values).
+    pub invalid: u64,
+}
+
+impl From<fjstack_recorder::ServiceCounts> for Received {
+    fn from(c: fjstack_recorder::ServiceCounts) -> Self {
+        Self {
+            received: c.received,
+            missed: c.missed,
+            invalid: c.invalid,
+        }
+    }
+}
+
+impl From<&fjstack_recorder::Recording> for RecordingReport {
+    fn from(r: &fjstack_recorder::Recording) -> Self {
+        Self {
+            sensors: r.sensors.into(),
+            torque_setpoints: r.setpoints.into(),
+            commands: r.commands.into(),
+            missed_telemetry_rows: r.missed_rows,
+            command_silences: r.silences,
+            command_silence_t_s: r.silence_t_s.clone(),
+        }
+    }
 }
 
 /// A latency distribution (us), from one HdrHistogram.

@@ -37,7 +37,7 @@ fn redraw(dir: &Path, report: &Report) -> Result<usize> {
         let Ok(text) = std::fs::read_to_string(&tele) else {
             continue;
         };
-        let rows = fjstack_plant::telemetry::from_csv(&text)
+        let rows = fjstack_recorder::telemetry::from_csv(&text)
             .map_err(|e| anyhow::anyhow!("{}: {e}", tele.display()))?;
         let title = format!(
             "{} k = {} Nm/rad ({}, {})",

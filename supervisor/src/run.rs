@@ -12,7 +12,7 @@ use fjstack_contract::fault::RoleFault;
 use fjstack_contract::messages::RoleId;
 use fjstack_contract::messages::{hist, RoleStats};
 use fjstack_contract::{Config, Controller};
-use fjstack_plant::{telemetry, Tracking};
+use fjstack_recorder::telemetry;
 use fjstack_runtime::process::ClockKind;
 use fjstack_runtime::Schedule;
 use std::collections::BTreeMap;
@@ -139,7 +139,6 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         .with_context(|| format!("writing {}", config_path.display()))?;
     // Outputs of an earlier run in the same directory must not pass for this run's.
     for f in [
-        "tracking.json",
         "events.json",
         "telemetry.csv",
         "telemetry.mcap",
@@ -147,6 +146,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         "position-loop.hlog",
         "torque-loop.hlog",
         "current-loop.hlog",
+        "recorder.hlog",
     ] {
         let _ = std::fs::remove_file(case_out.join(f));
     }
@@ -331,17 +331,31 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             EXIT_ROLE_FAILED
         }
     };
-    let tracking_path = case_out.join("tracking.json");
     let events: Option<PlantEvents> = std::fs::read_to_string(case_out.join("events.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
     let mut cases = Vec::new();
-    if let Ok(text) = std::fs::read_to_string(&tracking_path) {
-        let tracking: Tracking =
-            serde_json::from_str(&text).context("reading the plant's tracking figures")?;
+    // The recorder's figures: whatever roles ran, the plant included, and however the run
+    // ended (a run that ended before the first sample has none).
+    let recording = result.recording.as_ref().filter(|r| r.sensors.received > 0);
+    if let Some(rec) = recording {
         let tele = format!("{dir}/telemetry.csv");
-        let rows = telemetry::from_csv(&std::fs::read_to_string(plan.out.join(&tele))?)
-            .map_err(anyhow::Error::msg)?;
+        std::fs::write(plan.out.join(&tele), telemetry::to_csv(&rec.rows))
+            .with_context(|| format!("writing {tele}"))?;
+        std::fs::write(
+            case_out.join("telemetry.mcap"),
+            telemetry::to_mcap(&rec.rows)?,
+        )
+        .context("writing telemetry.mcap")?;
+        if plan.clock == ClockKind::Realtime {
+            fjstack_runtime::stats::write_hlog(
+                &case_out.join("recorder.hlog"),
+                "recorder",
+                &rec.timers,
+                rec.tracking.t_end_s,
+            )
+            .context("writing recorder.hlog")?;
+        }
         let title = format!(
             "{} k = {k} Nm/rad ({}, {})",
             plan.controller.name().to_uppercase(),
@@ -349,12 +363,12 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             plan.clock.name()
         );
         let track = format!("{dir}/tracking.svg");
-        plots::tracking(&plan.out.join(&track), &title, &rows)?;
+        plots::tracking(&plan.out.join(&track), &title, &rec.rows)?;
         let torque = format!("{dir}/torque.svg");
         plots::torque(
             &plan.out.join(&torque),
             &format!("{title}: joint-1 torque, 1-2 s"),
-            &rows,
+            &rec.rows,
         )?;
         let s = Schedule::new(&plan.config.rates, plan.controller);
         let latency_plot = format!("{dir}/latency.svg");
@@ -362,6 +376,10 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             latency_plots(&case_out, &plan.out.join(&latency_plot), &title)?;
         }
         let mut timing = timing(plan, &result.stats);
+        timing.cascade_latency_us = Cascade {
+            position_to_actuation: rec.timers.h[hist::CASCADE_POSITION].summary().into(),
+            inner_to_actuation: rec.timers.h[hist::CASCADE_INNER].summary().into(),
+        };
         timing.floor = floor.clone();
         if timing.floor.is_some() {
             timing.verdict = Some(crate::feasibility::verdict(&timing, plan.controller));
@@ -379,7 +397,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
                 torque: s.torque_hz(),
                 switching: f64::from(s.base_hz),
             },
-            tracking,
+            tracking: rec.tracking.clone(),
             telemetry: tele,
             plots: plots::with_png(if plan.clock == ClockKind::Realtime {
                 vec![track, torque, latency_plot]
@@ -388,12 +406,10 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
             }),
             wall_s: wall,
             timing: Some(timing),
+            recording: Some(rec.into()),
         });
     } else if code == 0 {
-        anyhow::bail!(
-            "the plant wrote no tracking figures ({})",
-            tracking_path.display()
-        );
+        anyhow::bail!("the recorder took no sensor sample from the stack");
     }
     let mut report = crate::simulate::assemble_report(&plan.config, plan.clock.name(), cases)?;
     report.ending = crate::outcome::ending_report(&result, events.as_ref());
@@ -462,12 +478,8 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
             hops_us.insert(format!("{u}->{name}"), st.hists[hist::HOP_UPSTREAM].into());
         }
     }
-    let cascade_latency_us = stats
-        .get("plant")
-        .map_or_else(Cascade::default, |p| Cascade {
-            position_to_actuation: p.hists[hist::CASCADE_POSITION].into(),
-            inner_to_actuation: p.hists[hist::CASCADE_INNER].into(),
-        });
+    // The recorder's, filled in by the caller.
+    let cascade_latency_us = Cascade::default();
     let rt = &plan.config.realtime;
     let inner = if plan.controller.uses_current_loop() {
         &rt.torque
@@ -505,7 +517,13 @@ pub(crate) fn latency_plots(
     title: &str,
 ) -> anyhow::Result<()> {
     let (mut wake, mut compute, mut cascade) = (Vec::new(), Vec::new(), Vec::new());
-    for role in ["plant", "position-loop", "torque-loop", "current-loop"] {
+    for role in [
+        "plant",
+        "position-loop",
+        "torque-loop",
+        "current-loop",
+        "recorder",
+    ] {
         let Ok(bytes) = std::fs::read(case_out.join(format!("{role}.hlog"))) else {
             continue;
         };
@@ -514,10 +532,11 @@ pub(crate) fn latency_plots(
             match tag.as_str() {
                 "wake_lateness" => wake.push(plots::distribution(role, h)),
                 "compute" => compute.push(plots::distribution(role, h)),
-                "cascade_position" => {
+                // The recorder's: the plant keeps its own account of the same in its log.
+                "cascade_position" if role == "recorder" => {
                     cascade.push(plots::distribution("position sample -> actuation", h))
                 }
-                "cascade_inner" => {
+                "cascade_inner" if role == "recorder" => {
                     cascade.push(plots::distribution("inner sample -> actuation", h))
                 }
                 _ => {}

@@ -7,7 +7,7 @@ use crate::sim::{run_case, CaseRun};
 use crate::{criteria, plots};
 use anyhow::Context;
 use fjstack_contract::{Config, Controller};
-use fjstack_plant::telemetry;
+use fjstack_recorder::telemetry;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -126,6 +126,7 @@ pub fn write_case(
         plots: plots::with_png(vec![track, torque]),
         wall_s,
         timing: None,
+        recording: None,
     })
 }
 

@@ -60,6 +60,8 @@ pub struct RunResult {
     pub epoch_ns: Option<u64>,
     /// iceoryx2 files of the stack still present after cleanup (should be none).
     pub leftover_files: Vec<PathBuf>,
+    /// What the recorder took from the services.
+    pub recording: Option<fjstack_recorder::Recording>,
 }
 
 /// A role during the run.
@@ -178,6 +180,8 @@ pub struct Ports {
     pub stats: Vec<(String, Sub<RoleStats>)>,
     /// The roles' outputs.
     pub outputs: Outputs,
+    /// The recorder (its own thread and node).
+    pub recorder: Option<crate::recording::RecorderThread>,
 }
 
 impl Ports {
@@ -210,11 +214,18 @@ impl StackRun<'_> {
             })
             .collect::<anyhow::Result<_>>()?;
         let outputs = Outputs::open(&stack)?;
+        let recorder = crate::recording::RecorderThread::start(
+            self.id,
+            self.config,
+            self.clock,
+            crate::recording::Cut::Switch,
+        )?;
         let mut ports = Ports {
             stack,
             control,
             stats,
             outputs,
+            recorder: Some(recorder),
         };
         let live = match &self.live {
             Some(addr) => {
@@ -236,6 +247,7 @@ impl StackRun<'_> {
             supervision: Supervision::default(),
             epoch_ns: None,
             leftover_files: Vec::new(),
+            recording: None,
         };
         if let Err(e) = self.spawn_all(&mut roles) {
             self.stop(&mut ports, &mut roles, &mut result, ControlCommand::Stop);
@@ -264,6 +276,12 @@ impl StackRun<'_> {
         self.stop(&mut ports, &mut roles, &mut result, cmd);
         crate::monitor::lower_priority();
         ports.collect(&mut result.stats);
+        if let Some(r) = ports.recorder.take() {
+            match r.finish() {
+                Ok(rec) => result.recording = Some(rec),
+                Err(e) => eprintln!("warning: the recorder failed: {e:#}"),
+            }
+        }
         // What a role that exited said last (its stderr is drained by now).
         if let Ending::Failed(f) = &mut result.ending {
             let child = roles.iter().find(|r| r.spec.name == f.role);
@@ -281,7 +299,11 @@ impl StackRun<'_> {
     }
 
     /// Removes dead nodes and, unless an external role still holds them, the stack's files.
-    fn teardown(&self, ports: Ports, roles: &[Role]) -> Vec<PathBuf> {
+    fn teardown(&self, mut ports: Ports, roles: &[Role]) -> Vec<PathBuf> {
+        // The recorder's node goes with the rest (on an early error it still runs).
+        if let Some(r) = ports.recorder.take() {
+            let _ = r.finish();
+        }
         // Every child is reaped: whatever a killed role left is stale now.
         let _ = ports.stack.node().try_cleanup_dead_nodes();
         let still_attached = roles.iter().any(|r| r.child.is_none() && !r.ext_gone);

@@ -6,8 +6,9 @@
 use fjstack_contract::messages::{services, SensorSample};
 use fjstack_contract::{Config, Controller, Profile};
 use fjstack_current_loop::CurrentRole;
-use fjstack_plant::{Plant, PlantRole, Recorder};
+use fjstack_plant::{Plant, PlantRole};
 use fjstack_position_loop::{Circle, PositionRole};
+use fjstack_recorder::Recorder;
 use fjstack_runtime::ports::{self, Stack};
 use fjstack_runtime::{monotonic_ns, Periodic, WaitStrategy};
 use fjstack_torque_loop::{TorqueOutput, TorqueRole};
@@ -78,7 +79,7 @@ fn role_steps_do_not_allocate() {
             }
             let cmd = cmd.unwrap_or_else(|| current.step(&s, cs.as_ref()));
             plant.command(&cmd);
-            recorder.on_tick(&s, &cmd, circle.angles_at(s.t));
+            recorder.on_tick(&s, &(&cmd).into(), circle.angles_at(s.t));
             plant.advance(50e-6, 2);
         };
         tick(0);

@@ -5,8 +5,9 @@
 use fjstack_contract::messages::{CurrentSetpoint, TorqueSetpoint};
 use fjstack_contract::{Config, Controller};
 use fjstack_current_loop::CurrentRole;
-use fjstack_plant::{Plant, PlantRole, Recorder, TelemetryRow, Tracking};
+use fjstack_plant::{Plant, PlantRole};
 use fjstack_position_loop::{Circle, PositionRole};
+use fjstack_recorder::{Recorder, TelemetryRow, Tracking};
 use fjstack_runtime::{Mailbox, Schedule};
 use fjstack_torque_loop::{TorqueOutput, TorqueRole};
 
@@ -51,7 +52,7 @@ pub fn run_case(config: &Config, controller: Controller) -> CaseRun {
         }
         let command = direct.unwrap_or_else(|| current.step(&s, current_setpoint.as_ref()));
         plant.command(&command);
-        if !recorder.on_tick(&s, &command, circle.angles_at(s.t)) {
+        if !recorder.on_tick(&s, &(&command).into(), circle.angles_at(s.t)) {
             break;
         }
         plant.advance(dt, nsub);

@@ -1,5 +1,5 @@
-//! Tracking figures and decimated telemetry, taken from what the plant sees: the sensor
-//! sample of each base tick, the command applied over it, and the reference it should have
+//! Tracking figures and decimated telemetry, taken from what the services carry: the sensor
+//! sample of each base tick, the command that acted over it, and the reference it should have
 //! been at. The same recorder serves every clock, so offline, lockstep and real-time runs are
 //! compared on equal terms. Pure: the caller supplies the reference and writes the results.
 
@@ -29,7 +29,8 @@ pub struct Tracking {
     pub t_end_s: f64,
 }
 
-use fjstack_contract::messages::{SensorSample, SwitchCommand, TorqueSetpoint};
+use crate::Actuation;
+use fjstack_contract::messages::{SensorSample, TorqueSetpoint};
 use fjstack_contract::Config;
 use serde::{Deserialize, Serialize};
 
@@ -161,10 +162,10 @@ impl Recorder {
         }
     }
 
-    /// Notes a base tick: its sensor sample, the command applied over it and the reference
+    /// Notes a base tick: its sensor sample, the command that acted over it and the reference
     /// link angles `q_d` at the sample's time. Returns false when the run has diverged and
     /// should stop.
-    pub fn on_tick(&mut self, s: &SensorSample, cmd: &SwitchCommand, q_d: [f64; 2]) -> bool {
+    pub fn on_tick(&mut self, s: &SensorSample, cmd: &Actuation, q_d: [f64; 2]) -> bool {
         let q_e = [s.q[0] - q_d[0], s.q[1] - q_d[1]];
         let finite =
             s.q.iter()
