@@ -189,6 +189,8 @@ pub struct Config {
     pub supervision: crate::supervision::SupervisionParams,
     /// Command lines that replace the built-in role binaries in `supervisor run`.
     pub command: Commands,
+    /// What closes the current loop: the stack's current loop, or a drive.
+    pub drive: crate::drive::DriveParams,
 }
 
 /// Why a configuration was refused. Each message fits one line and names the offending value.
@@ -253,6 +255,7 @@ impl Config {
             realtime: crate::realtime::RealtimeParams::default(),
             supervision: crate::supervision::SupervisionParams::default(),
             command: Commands::default(),
+            drive: crate::drive::DriveParams::default(),
         };
         match profile {
             Profile::Default => base,
@@ -465,6 +468,13 @@ impl Config {
             1_000_000,
         );
         c.range("realtime.floor-s", rt.floor_s, 0.1, 600.0);
+        c.range(
+            "drive.current-bandwidth-hz",
+            self.drive.current_bandwidth_hz,
+            1.0,
+            f64::from(r.switching) / 10.0,
+        );
+        c.range("drive.watchdog-ms", self.drive.watchdog_ms, 0.0, 10_000.0);
         let sv = &self.supervision;
         c.range("supervision.poll-ms", sv.poll_ms, 0.1, 1000.0);
         c.range(
@@ -514,6 +524,44 @@ impl Config {
         c.plant.stiffness = [k, k];
         c.validate()?;
         Ok(c)
+    }
+
+    /// Whether a current-loop process runs for `controller`: SPA and SME need one unless a
+    /// drive closes the current loop itself; the ERF switches the inverters itself.
+    pub fn runs_current_loop(&self, controller: Controller) -> bool {
+        controller.uses_current_loop() && self.drive.kind == crate::drive::DriveKind::None
+    }
+
+    /// The real-time settings of the process in the plant's place: the plant's, or with an
+    /// emulated drive, which runs the 20-kHz current loop and PWM itself, the innermost
+    /// loop's (`realtime.current`: by default alone on CPU 1, where the current loop would be).
+    pub fn plant_realtime(&self) -> &crate::realtime::RoleRealtime {
+        match self.drive.kind {
+            crate::drive::DriveKind::None => &self.realtime.plant,
+            crate::drive::DriveKind::Emulated => &self.realtime.current,
+        }
+    }
+
+    /// The process of the innermost loop the stack runs for `controller`.
+    pub fn innermost_loop(&self, controller: Controller) -> &'static str {
+        if self.runs_current_loop(controller) {
+            "current-loop"
+        } else {
+            "torque-loop"
+        }
+    }
+
+    /// Why `controller` cannot run with this configuration's drive, if it cannot.
+    pub fn refuses(&self, controller: Controller) -> Option<String> {
+        (controller == Controller::Erf && self.drive.kind != crate::drive::DriveKind::None).then(
+            || {
+                format!(
+                "the ERF switches the inverters itself and cannot run behind a drive that closes \
+                 its own current loop (drive {}): choose spa or sme, or drive none",
+                self.drive.kind.name()
+            )
+            },
+        )
     }
 
     /// The configuration as TOML, as `check-config` prints it.

@@ -10,6 +10,7 @@
 //! No I/O happens here: a bridge to a real drive depends on this crate and nothing else of ours.
 
 pub mod config;
+pub mod drive;
 pub mod fault;
 pub mod frames;
 pub mod messages;

@@ -75,6 +75,11 @@ impl FocCurrent {
         }
     }
 
+    /// Back at rest: the integrators cleared (after the inverter was opened).
+    pub fn reset(&mut self) {
+        self.integ = Dq::default();
+    }
+
     /// Proportional and integral gains (V/A, V/(A s)).
     pub fn gains(&self) -> (f64, f64) {
         (self.kp, self.ki)

@@ -4,10 +4,14 @@
 //!
 //! Pure: no clocks, no I/O. The process adapter decides how far to integrate.
 
+pub mod adapter;
+pub mod drive;
 pub mod dynamics;
 pub mod plant;
+mod pwm;
 pub mod role;
 
+pub use drive::DriveRole;
 pub use dynamics::{Dynamics, State};
 pub use plant::{Plant, SensorReadings};
-pub use role::PlantRole;
+pub use role::{sensor_sample, PlantRole};

@@ -5,8 +5,9 @@
 //! `RECORDER_SYNC_TICKS` ticks the recorder is one of the roles waited for, so that it never
 //! falls so far behind that its queues overflow.
 
-use crate::run::{finite, note_refusals, sync_recorder, PlantRun, Ports};
+use crate::run::{note_refusals, PlantRun, Ports};
 use fjstack_contract::messages::{services, ControlCommand, EndReason, RoleId, SwitchCommand};
+use fjstack_plant::adapter::finite;
 use fjstack_runtime::ports;
 use fjstack_runtime::process::{done_id, RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Schedule};
@@ -28,7 +29,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
     let wake_position = tick("position-loop")?;
     let wake_torque = tick("torque-loop")?;
     let wake_current = tick("current-loop")?;
-    let done = &ports.done;
+    let done = &ports.recorder.done;
     if p.wait_for_run()?.is_none() {
         return Ok(EndReason::Stopped);
     }
@@ -55,7 +56,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
             expected |= 1 << done_id(RoleId::Current);
         }
         if k % services::RECORDER_SYNC_TICKS == 0
-            && ports::notify_count(&ports.recorder, services::RECORDER_DRAIN)? > 0
+            && ports.recorder.wake(services::RECORDER_DRAIN)?
         {
             expected |= 1 << services::RECORDER_DONE_ID;
         }
@@ -68,7 +69,9 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         p.hot_path_cycle();
         note_refusals(&mut p.stats.rejected_inputs, run.plant.rejected());
         if !finite(&s) {
-            sync_recorder(p, ports, services::RECORDER_FINAL, Duration::from_secs(5))?;
+            ports
+                .recorder
+                .sync(p, services::RECORDER_FINAL, Duration::from_secs(5))?;
             return Ok(EndReason::Diverged);
         }
         run.plant.advance(dt, nsub);
@@ -76,7 +79,9 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
     // Before the ports drop (iceoryx2 allocates while it takes them down).
     p.end_hot_path();
     // The recorder has every sample and command before the plant says it is done.
-    sync_recorder(p, ports, services::RECORDER_FINAL, Duration::from_secs(5))?;
+    ports
+        .recorder
+        .sync(p, services::RECORDER_FINAL, Duration::from_secs(5))?;
     Ok(EndReason::Finished)
 }
 

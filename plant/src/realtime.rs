@@ -6,8 +6,9 @@
 
 use crate::live::LivePlant;
 use crate::lockstep::told;
-use crate::run::{finite, note_refusals, sync_recorder, PlantRun, Ports};
+use crate::run::{note_refusals, PlantRun, Ports};
 use fjstack_contract::messages::{hist, services, EndReason};
+use fjstack_plant::adapter::finite;
 use fjstack_runtime::ports;
 use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Periodic};
@@ -99,9 +100,8 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
     };
     p.end_hot_path();
     // The recorder takes what is queued before the plant says it is done.
-    sync_recorder(
+    ports.recorder.sync(
         p,
-        ports,
         services::RECORDER_FINAL,
         std::time::Duration::from_secs(1),
     )?;

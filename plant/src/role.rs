@@ -43,24 +43,8 @@ impl PlantRole {
 
     /// The sensor sample at base tick `tick`, trajectory time `t` (s).
     pub fn sample(&mut self, tick: u64, t: f64) -> SensorSample {
-        let r = self.plant.sense();
         self.seq += 1;
-        let me = SampleRef { tick, stamp_ns: 0 };
-        let x = r.state;
-        SensorSample {
-            header: Header::new(RoleId::Plant, self.seq, tick, me, me),
-            t,
-            q: x.q,
-            dq: x.dq,
-            theta: x.theta,
-            dtheta: x.dtheta,
-            tau: r.tau,
-            dtau: r.dtau,
-            ddtau: r.ddtau,
-            i_d: x.i_d,
-            i_q: x.i_q,
-            theta_e: r.theta_e,
-        }
+        sensor_sample(&self.plant, self.seq, tick, t)
     }
 
     /// Takes a switch command into force. A command with another protocol version or an
@@ -96,5 +80,27 @@ impl PlantRole {
     /// Integrates `dt` seconds in `n` RK4 steps with the switch states in force.
     pub fn advance(&mut self, dt: f64, n: u32) {
         self.plant.advance(&self.legs, dt, n);
+    }
+}
+
+/// What ideal sensors read of `plant`, as sample `seq` at base tick `tick`, trajectory time
+/// `t` (s).
+pub fn sensor_sample(plant: &Plant, seq: u64, tick: u64, t: f64) -> SensorSample {
+    let r = plant.sense();
+    let me = SampleRef { tick, stamp_ns: 0 };
+    let x = r.state;
+    SensorSample {
+        header: Header::new(RoleId::Plant, seq, tick, me, me),
+        t,
+        q: x.q,
+        dq: x.dq,
+        theta: x.theta,
+        dtheta: x.dtheta,
+        tau: r.tau,
+        dtau: r.dtau,
+        ddtau: r.ddtau,
+        i_d: x.i_d,
+        i_q: x.i_q,
+        theta_e: r.theta_e,
     }
 }

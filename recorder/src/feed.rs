@@ -89,6 +89,7 @@ pub struct Feed {
     recorder: Recorder,
     circle: Circle,
     base: Timebase,
+    delay_ticks: u64,
     every: u64,
     watchdog_ns: u64,
     sensors: VecDeque<SensorSample>,
@@ -121,8 +122,18 @@ impl Feed {
             recorder: Recorder::new(config),
             circle: Circle::new(config.trajectory.clone(), config.plant.link_length),
             base,
+            delay_ticks: 0,
             every: (switching / u64::from(config.sim.telemetry_rate)).max(1),
-            watchdog_ns: u64::from(config.realtime.watchdog_periods) * 1_000_000_000 / switching,
+            // The window of the watchdog of whatever takes the commands: the inverters' (a
+            // number of switching periods) or a drive's.
+            watchdog_ns: match config.drive.kind {
+                fjstack_contract::drive::DriveKind::None => {
+                    u64::from(config.realtime.watchdog_periods) * 1_000_000_000 / switching
+                }
+                fjstack_contract::drive::DriveKind::Emulated => {
+                    (config.drive.watchdog_ms * 1e6) as u64
+                }
+            },
             sensors: VecDeque::with_capacity(4 * STALE_SAMPLES),
             commands: VecDeque::with_capacity(4 * STALE_SAMPLES),
             setpoints: VecDeque::with_capacity(STALE_SAMPLES),
@@ -140,6 +151,14 @@ impl Feed {
             last_origin_ns: 0,
             last_input_ns: 0,
         }
+    }
+
+    /// Commands act `ticks` base ticks after the tick they were computed at (simulated time):
+    /// a current setpoint of a torque loop of period p acts from j + p on, by the schedule's
+    /// visibility rule; a switch command acts over its own tick (0, the default).
+    pub fn delayed(mut self, ticks: u64) -> Self {
+        self.delay_ticks = ticks;
+        self
     }
 
     /// Whether the run has diverged (or gone non-finite): nothing more is recorded.
@@ -236,6 +255,14 @@ impl Feed {
         }
     }
 
+    /// The key of a command: the instant from which it acts.
+    fn command_key(&self, h: &Header) -> u64 {
+        match self.base {
+            Timebase::Simulated => h.tick + self.delay_ticks,
+            Timebase::Realtime => h.stamp_ns,
+        }
+    }
+
     /// Records every sample whose command is certain by now.
     pub fn settle(&mut self) {
         self.resolve(false);
@@ -245,7 +272,7 @@ impl Feed {
         while let Some(s) = self.sensors.front().copied() {
             let due = self.key(&s.header);
             while let Some(c) = self.commands.front() {
-                if self.key(&c.header) > due {
+                if self.command_key(&c.header) > due {
                     break;
                 }
                 self.in_force = *c;
@@ -255,7 +282,8 @@ impl Feed {
                 || !self.commands.is_empty()
                 || match self.base {
                     Timebase::Simulated => {
-                        self.in_force.header.seq > 0 && self.in_force.header.tick == s.header.tick
+                        self.in_force.header.seq > 0
+                            && self.command_key(&self.in_force.header) == s.header.tick
                     }
                     Timebase::Realtime => self.sensors.len() > STALE_SAMPLES,
                 };

@@ -183,31 +183,38 @@ pub fn run(id: &str) -> anyhow::Result<Bench> {
 /// all running at once.
 pub fn waker_floor(
     config: &Config,
-    uses_current_loop: bool,
+    controller: fjstack_contract::Controller,
     duration: Duration,
 ) -> BTreeMap<String, fjstack_runtime::floor::WakerFloor> {
     let rt = &config.realtime;
     let period = |hz: u32| 1_000_000_000 / u64::from(hz);
     let mut specs = vec![
-        ("plant".to_owned(), rt.plant.clone(), period(rt.sensor_rate)),
+        (
+            "plant".to_owned(),
+            config.plant_realtime().clone(),
+            period(rt.sensor_rate),
+        ),
         (
             "position-loop".to_owned(),
             rt.position.clone(),
             period(config.rates.position),
         ),
     ];
-    if uses_current_loop {
+    if controller.uses_current_loop() {
         specs.push((
             "torque-loop".to_owned(),
             rt.torque.clone(),
             period(config.rates.torque),
         ));
+    }
+    if config.runs_current_loop(controller) {
         specs.push((
             "current-loop".to_owned(),
             rt.current.clone(),
             period(config.rates.switching),
         ));
-    } else {
+    }
+    if !controller.uses_current_loop() {
         specs.push((
             "torque-loop".to_owned(),
             rt.current.clone(),
@@ -249,7 +256,11 @@ pub fn execute(config: &Config, out: &std::path::Path) -> anyhow::Result<String>
     use std::fmt::Write;
     let id = format!("bench{}", std::process::id());
     let bench = run(&id)?;
-    let floor = waker_floor(config, true, Duration::from_secs(1));
+    let floor = waker_floor(
+        config,
+        fjstack_contract::Controller::Sme,
+        Duration::from_secs(1),
+    );
     let wakers: BTreeMap<String, Hist> = floor
         .iter()
         .map(|(n, f)| (n.clone(), f.lateness.summary().into()))

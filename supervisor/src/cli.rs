@@ -2,6 +2,7 @@
 //! usage error (exit code 2) with a one-line message that names it.
 
 use clap::{Args, Parser, Subcommand};
+use fjstack_contract::drive::DriveKind;
 use fjstack_contract::{Config, ConfigError, Controller, Profile};
 use std::path::{Path, PathBuf};
 
@@ -93,6 +94,10 @@ pub struct RunArgs {
     /// TOML file laid over the profile.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// What closes the current loop: none (the stack's current loop) or emulated (a servo
+    /// drive in the plant's place, taking current setpoints); overrides `drive.kind`.
+    #[arg(long, value_parser = parse_drive)]
+    pub drive: Option<DriveKind>,
     /// Output directory.
     #[arg(long, default_value = "fjstack-out")]
     pub out: PathBuf,
@@ -184,6 +189,11 @@ pub struct SimArgs {
     /// TOML file laid over the profile (see config/*.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// What closes the current loop: none (the stack's current loop) or emulated (a servo
+    /// drive in the plant's place, taking current setpoints; the ERF is left out); overrides
+    /// `drive.kind`.
+    #[arg(long, value_parser = parse_drive)]
+    pub drive: Option<DriveKind>,
     /// Output directory.
     #[arg(long, default_value = "fjstack-out")]
     pub out: PathBuf,
@@ -213,6 +223,10 @@ pub struct Controllers(pub Vec<Controller>);
 /// The stiffnesses chosen on the command line (Nm/rad).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stiffnesses(pub Vec<f64>);
+
+fn parse_drive(s: &str) -> Result<DriveKind, String> {
+    s.parse()
+}
 
 fn parse_profile(s: &str) -> Result<Profile, String> {
     s.parse()

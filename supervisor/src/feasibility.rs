@@ -20,7 +20,9 @@ fn rates(config: &Config, controller: Controller) -> BTreeMap<&'static str, f64>
     ]);
     if controller.uses_current_loop() {
         r.insert("torque-loop", f64::from(config.rates.torque));
-        r.insert("current-loop", f64::from(config.rates.switching));
+        if config.runs_current_loop(controller) {
+            r.insert("current-loop", f64::from(config.rates.switching));
+        }
     } else {
         r.insert("torque-loop", f64::from(config.rates.switching));
     }
@@ -57,12 +59,7 @@ pub fn judge(
 }
 
 /// The verdict on a run's timing: held, or degraded and why.
-pub fn verdict(t: &Timing, controller: Controller) -> String {
-    let inner = if controller.uses_current_loop() {
-        "current-loop"
-    } else {
-        "torque-loop"
-    };
+pub fn verdict(t: &Timing, inner: &str) -> String {
     let (Some(r), Some(f)) = (
         t.roles.get(inner),
         t.floor.as_ref().and_then(|f| f.waker_deadlines.get(inner)),

@@ -158,11 +158,7 @@ impl<'a> Monitor<'a> {
         ports.collect(stats);
         self.note_role_faults(stats);
         if let Some(live) = &self.run.progress {
-            let inner = if self.run.controller.uses_current_loop() {
-                "current-loop"
-            } else {
-                "torque-loop"
-            };
+            let inner = self.run.config.innermost_loop(self.run.controller);
             let count = |role: &str, f: fn(&RoleStats) -> u64| stats.get(role).map_or(0, f);
             live.set(
                 self.traj_s(now, ports).min(self.run.config.sim.duration),

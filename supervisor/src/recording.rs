@@ -25,8 +25,13 @@ use std::time::Duration;
 pub enum Cut {
     /// Switch commands (the current loop, or the torque loop with the ERF).
     Switch,
-    /// Current setpoints (a drive closes the current loop itself).
-    Current,
+    /// Current setpoints (a drive closes the current loop itself), acting `delay_ticks` base
+    /// ticks after the tick they were computed at in simulated time (the torque loop's
+    /// period).
+    Current {
+        /// The torque loop's period in base ticks.
+        delay_ticks: u64,
+    },
 }
 
 /// The recorder's ports.
@@ -58,7 +63,7 @@ impl Ports {
         ports::drain(&self.setpoints, |s| feed.setpoint(s))?;
         match cut {
             Cut::Switch => ports::drain(&self.switch, |c| feed.actuation(c.into()))?,
-            Cut::Current => ports::drain(&self.current, |c| feed.actuation(c.into()))?,
+            Cut::Current { .. } => ports::drain(&self.current, |c| feed.actuation(c.into()))?,
         };
         feed.settle();
         Ok(())
@@ -108,7 +113,12 @@ impl RecorderThread {
                     ClockKind::Lockstep => Timebase::Simulated,
                     ClockKind::Realtime => Timebase::Realtime,
                 };
-                record(&ports, Feed::new(&config, base), cut, &stop_t, &diverged_t)
+                let delay = match cut {
+                    Cut::Current { delay_ticks } => delay_ticks,
+                    Cut::Switch => 0,
+                };
+                let feed = Feed::new(&config, base).delayed(delay);
+                record(&ports, feed, cut, &stop_t, &diverged_t)
             })
             .context("starting the recorder thread")?;
         match ready_rx.recv() {

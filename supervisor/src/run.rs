@@ -8,6 +8,7 @@ use crate::report::{Cascade, CaseReport, Hist, RatesHz, RoleTiming, Timing};
 use crate::simulate::{case_dir, write_report_value};
 use crate::stack::{Launch, RoleSpec, StackRun};
 use anyhow::Context;
+use fjstack_contract::drive::DriveKind;
 use fjstack_contract::fault::RoleFault;
 use fjstack_contract::messages::RoleId;
 use fjstack_contract::messages::{hist, RoleStats};
@@ -48,6 +49,9 @@ pub struct RunPlan {
 pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
     let mut config = crate::cli::load_config(args.config.as_deref(), args.profile)?
         .with_stiffness(args.stiffness)?;
+    if let Some(d) = args.drive {
+        config.drive.kind = d;
+    }
     if let Some(d) = args.duration {
         config.sim.duration = d;
         config.validate()?;
@@ -58,12 +62,23 @@ pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
             .map_or(0, |d| d.as_millis());
         format!("s{}-{}", std::process::id(), t % 100_000_000)
     });
-    let runs_current = args.controller.uses_current_loop();
+    if let Some(why) = config.refuses(args.controller) {
+        return Err(UsageError::Option(format!(
+            "--controller {}: {why}",
+            args.controller.name()
+        )));
+    }
+    let runs_current = config.runs_current_loop(args.controller);
     for role in &args.external {
         if role == "current-loop" && !runs_current {
             return Err(UsageError::Option(format!(
-                "--external current-loop: the {} runs no current loop",
-                args.controller.name().to_uppercase()
+                "--external current-loop: the {} runs no current loop{}",
+                args.controller.name().to_uppercase(),
+                if config.drive.kind == DriveKind::None {
+                    ""
+                } else {
+                    " behind a drive"
+                }
             )));
         }
     }
@@ -77,8 +92,13 @@ pub fn plan(args: &RunArgs) -> Result<RunPlan, UsageError> {
         }
         if f.role == "current-loop" && !runs_current {
             return Err(UsageError::Option(format!(
-                "--fault {f}: the {} runs no current loop",
-                args.controller.name().to_uppercase()
+                "--fault {f}: the {} runs no current loop{}",
+                args.controller.name().to_uppercase(),
+                if config.drive.kind == DriveKind::None {
+                    ""
+                } else {
+                    " behind a drive"
+                }
             )));
         }
         if f.spec.at_s >= config.sim.duration {
@@ -155,7 +175,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         ("position-loop", RoleId::Position),
         ("torque-loop", RoleId::Torque),
     ];
-    if plan.controller.uses_current_loop() {
+    if plan.config.runs_current_loop(plan.controller) {
         roles.push(("current-loop", RoleId::Current));
     }
     let roles = roles
@@ -165,8 +185,10 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
                 Launch::External
             } else if let Some(cmd) = plan.config.command.for_role(name) {
                 Launch::Command(cmd.to_vec())
+            } else if name == "plant" && plan.config.drive.kind == DriveKind::Emulated {
+                Launch::Builtin("drive")
             } else {
-                Launch::Builtin
+                Launch::Builtin(name)
             };
             let faults = plan
                 .faults
@@ -227,7 +249,7 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         (
             crate::bench::waker_floor(
                 &plan.config,
-                plan.controller.uses_current_loop(),
+                plan.controller,
                 Duration::from_secs_f64(plan.config.realtime.floor_s / 2.0),
             ),
             fjstack_runtime::floor::atomic_handoff(handoff_cpus, 5_000),
@@ -382,7 +404,10 @@ pub fn execute(plan: &RunPlan) -> anyhow::Result<(crate::report::Report, u8)> {
         };
         timing.floor = floor.clone();
         if timing.floor.is_some() {
-            timing.verdict = Some(crate::feasibility::verdict(&timing, plan.controller));
+            timing.verdict = Some(crate::feasibility::verdict(
+                &timing,
+                plan.config.innermost_loop(plan.controller),
+            ));
         }
         if let Some(ev) = &events {
             timing.watchdog_trip_t_s = ev.watchdog_trip_t_s.clone();
@@ -455,11 +480,7 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
         })
         .collect();
     let mut hops_us = BTreeMap::new();
-    let innermost = if plan.controller.uses_current_loop() {
-        "current-loop"
-    } else {
-        "torque-loop"
-    };
+    let innermost = plan.config.innermost_loop(plan.controller);
     for (name, st) in stats {
         if name == "plant" {
             hops_us.insert(
@@ -487,11 +508,11 @@ fn timing(plan: &RunPlan, stats: &BTreeMap<String, RoleStats>) -> Timing {
         &rt.current
     };
     let mut phase_us = BTreeMap::from([
-        ("plant".to_owned(), rt.plant.phase_us),
+        ("plant".to_owned(), plan.config.plant_realtime().phase_us),
         ("position-loop".to_owned(), rt.position.phase_us),
         ("torque-loop".to_owned(), inner.phase_us),
     ]);
-    if plan.controller.uses_current_loop() {
+    if plan.config.runs_current_loop(plan.controller) {
         phase_us.insert("current-loop".to_owned(), rt.current.phase_us);
     }
     Timing {

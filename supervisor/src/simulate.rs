@@ -28,9 +28,30 @@ pub struct SimPlan {
 
 /// Turns the command line into a plan, or a usage error; nothing is written.
 pub fn plan(args: &SimArgs) -> Result<SimPlan, UsageError> {
-    let config = crate::cli::load_config(args.config.as_deref(), args.profile)?;
+    let mut config = crate::cli::load_config(args.config.as_deref(), args.profile)?;
+    if let Some(d) = args.drive {
+        config.drive.kind = d;
+    }
+    let mut controllers = args.controller.0.clone();
+    if controllers.len() > 1 {
+        // `all` behind a drive: the ERF, which needs the inverters, is left out, and said so.
+        let (kept, refused): (Vec<Controller>, Vec<Controller>) = controllers
+            .iter()
+            .partition(|c| config.refuses(**c).is_none());
+        for c in &refused {
+            eprintln!(
+                "sim: {} left out: {}",
+                c.name(),
+                config.refuses(*c).unwrap_or_default()
+            );
+        }
+        controllers = kept;
+    }
+    if let Some(why) = controllers.iter().find_map(|c| config.refuses(*c)) {
+        return Err(UsageError::Option(format!("--controller: {why}")));
+    }
     let mut cases = Vec::new();
-    for &c in &args.controller.0 {
+    for &c in &controllers {
         for &k in &args.stiffness.0 {
             cases.push((c, config.with_stiffness(k)?));
         }

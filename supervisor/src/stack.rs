@@ -23,8 +23,9 @@ use std::time::{Duration, Instant};
 /// How a role's process comes to be.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Launch {
-    /// The built-in binary next to the supervisor's own executable.
-    Builtin,
+    /// The built-in binary of this name next to the supervisor's own executable (the role's
+    /// name, or `drive` in the plant's place when an emulated drive closes the current loop).
+    Builtin(&'static str),
     /// A configured command line (`[command]`), the role arguments appended.
     Command(Vec<String>),
     /// An outside process attaches by itself; the supervisor prints the arguments it needs
@@ -218,7 +219,17 @@ impl StackRun<'_> {
             self.id,
             self.config,
             self.clock,
-            crate::recording::Cut::Switch,
+            if self.config.drive.kind == fjstack_contract::drive::DriveKind::None {
+                crate::recording::Cut::Switch
+            } else {
+                crate::recording::Cut::Current {
+                    delay_ticks: fjstack_runtime::Schedule::new(
+                        &self.config.rates,
+                        self.controller,
+                    )
+                    .torque,
+                }
+            },
         )?;
         let mut ports = Ports {
             stack,
@@ -330,7 +341,7 @@ impl StackRun<'_> {
         for spec in &self.roles {
             let args = self.role_args(spec);
             let argv = match &spec.launch {
-                Launch::Builtin => vec![dir.join(spec.name).display().to_string()],
+                Launch::Builtin(exe) => vec![dir.join(exe).display().to_string()],
                 Launch::Command(c) => c.clone(),
                 Launch::External => {
                     self.announce_external(spec, &dir, &args)?;

@@ -1,0 +1,87 @@
+//! Centre-aligned pulse-width modulation of the two-level inverters: over one switching
+//! period each leg's upper switch is closed for its duty cycle, centred on the period's middle,
+//! and the lower switch the rest of the time. The plant integrates the period piece by piece
+//! between the switching edges, so the current ripple of the PWM is in the physics, not an
+//! average of it.
+
+use crate::Plant;
+use fjstack_contract::{JointLegs, LegState};
+
+/// Edges per period: two per leg, six legs, and the period's ends.
+const EDGES: usize = 14;
+
+impl Plant {
+    /// Integrates one switching period `ts` (s) with leg duty cycles `duty` (per joint, legs
+    /// a, b, c; the fraction of the period each upper switch is closed, 0..1), in RK4 steps of
+    /// at most `ts / n` and never across a switching edge.
+    pub fn advance_pwm(&mut self, duty: &[[f64; 3]; 2], ts: f64, n: u32) {
+        let mut edges = [0.0f64; EDGES];
+        let mut m = 0;
+        for d in duty.iter().flatten() {
+            let d = d.clamp(0.0, 1.0);
+            edges[m] = 0.5 * (1.0 - d);
+            edges[m + 1] = 0.5 * (1.0 + d);
+            m += 2;
+        }
+        edges[12] = 0.0;
+        edges[13] = 1.0;
+        // Insertion sort: fourteen values, no allocation.
+        for i in 1..EDGES {
+            let mut k = i;
+            while k > 0 && edges[k - 1] > edges[k] {
+                edges.swap(k - 1, k);
+                k -= 1;
+            }
+        }
+        let h_max = ts / f64::from(n.max(1));
+        for w in edges.windows(2) {
+            let len = (w[1] - w[0]) * ts;
+            if len <= ts * 1e-9 {
+                continue;
+            }
+            let mid = 0.5 * (w[0] + w[1]);
+            let legs = duty.map(|dj| {
+                JointLegs(dj.map(|d| {
+                    if (mid - 0.5).abs() < 0.5 * d.clamp(0.0, 1.0) {
+                        LegState::High
+                    } else {
+                        LegState::Low
+                    }
+                }))
+            });
+            self.advance(&legs, len, (len / h_max).ceil() as u32);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::Plant;
+    use fjstack_contract::config::{Config, Profile};
+    use fjstack_contract::JointLegs;
+
+    fn plant() -> Plant {
+        Plant::new(Config::preset(Profile::Default).plant, [0.3, 0.6])
+    }
+
+    /// Duty 1 on every leg is the upper switches closed all period; 0.5 everywhere a zero
+    /// voltage on average: the same as the held switch states they stand for.
+    #[test]
+    fn full_and_equal_duties_are_the_switch_states_they_stand_for() {
+        let ts = 50e-6;
+        let (mut a, mut b) = (plant(), plant());
+        let high = JointLegs::from_wire([1, -1, -1]).unwrap();
+        a.advance_pwm(&[[1.0, 0.0, 0.0]; 2], ts, 4);
+        b.advance(&[high; 2], ts, 4);
+        for j in 0..2 {
+            assert!((a.state().i_q[j] - b.state().i_q[j]).abs() < 1e-9);
+            assert!(a.state().i_q[j].abs() > 0.1, "a voltage was applied");
+        }
+        let mut c = plant();
+        c.advance_pwm(&[[0.5; 3]; 2], ts, 4);
+        assert!(
+            c.state().i_d[0].hypot(c.state().i_q[0]) < 1e-6,
+            "no voltage, no current"
+        );
+    }
+}
