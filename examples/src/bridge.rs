@@ -467,7 +467,10 @@ pub fn run(args: &Args, config: &Config, device: &mut impl Device) -> Result<u8,
             }
             None => {}
         }
-        if stats.cycles.is_multiple_of(u64::from(config.realtime.sensor_rate)) {
+        if stats
+            .cycles
+            .is_multiple_of(u64::from(config.realtime.sensor_rate))
+        {
             send_stats(&mut stats, false)?;
         }
         n += 1;
