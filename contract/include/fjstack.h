@@ -1,4 +1,4 @@
-/* fjstack wire types, protocol version 2. Generated from contract/src/messages.rs by cbindgen
+/* fjstack wire types, protocol version 3. Generated from contract/src/messages.rs by cbindgen
    (tests/tests/c_header.rs); do not edit. Units and semantics: docs/CONTRACT.md. */
 #ifndef FJSTACK_H
 #define FJSTACK_H
@@ -8,7 +8,18 @@
 /**
  * Version of the payload layouts below; a consumer ignores any other.
  */
-#define fjstack_PROTOCOL_VERSION 2
+#define fjstack_PROTOCOL_VERSION 3
+
+/**
+ * `legs` is in force.
+ */
+#define fjstack_MODULATION_LEGS 0
+
+/**
+ * `duty` is in force: each leg's upper switch is closed for that fraction of every
+ * switching period, centred on the period, and the lower one the rest of it.
+ */
+#define fjstack_MODULATION_PWM 1
 
 /**
  * Actual wake - scheduled deadline.
@@ -368,7 +379,7 @@ typedef struct {
 } fjstack_CurrentSetpoint;
 
 /**
- * Switch states for both inverters, held by the plant until the next command.
+ * Switch states or duty cycles for both inverters, in force until the next command.
  */
 typedef struct {
   /**
@@ -376,13 +387,18 @@ typedef struct {
    */
   fjstack_Header header;
   /**
-   * Per joint, legs [a, b, c]: +1 upper switch on, -1 lower switch on, 0 open.
+   * Per joint, legs [a, b, c]: +1 upper switch on, -1 lower switch on, 0 open (with
+   * [`modulation::LEGS`]).
    */
   int8_t legs[2][3];
   /**
+   * [`modulation::LEGS`] or [`modulation::PWM`].
+   */
+  uint8_t modulation;
+  /**
    * Explicit padding, zero.
    */
-  uint8_t _pad[2];
+  uint8_t _pad;
   /**
    * Diagnostic: tau_d as the innermost law's chain received it (Nm).
    */
@@ -395,6 +411,11 @@ typedef struct {
    * Diagnostic: the q-current reference the current loop tracked (A); 0 for the ERF.
    */
   double i_q_ref[2];
+  /**
+   * Per joint, legs [a, b, c]: the fraction of a switching period the upper switch is
+   * closed, 0..1 (with [`modulation::PWM`]; zero otherwise).
+   */
+  double duty[2][3];
 } fjstack_SwitchCommand;
 
 /**
@@ -529,7 +550,7 @@ typedef struct {
 #define fjstack_TYPE_NAME_SENSOR_SAMPLE "fjstack::SensorSample.v1"
 #define fjstack_TYPE_NAME_TORQUE_SETPOINT "fjstack::TorqueSetpoint.v1"
 #define fjstack_TYPE_NAME_CURRENT_SETPOINT "fjstack::CurrentSetpoint.v1"
-#define fjstack_TYPE_NAME_SWITCH_COMMAND "fjstack::SwitchCommand.v1"
+#define fjstack_TYPE_NAME_SWITCH_COMMAND "fjstack::SwitchCommand.v2"
 #define fjstack_TYPE_NAME_CONTROL "fjstack::Control.v1"
 #define fjstack_TYPE_NAME_ROLE_STATS "fjstack::RoleStats.v2"
 

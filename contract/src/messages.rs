@@ -7,7 +7,7 @@ use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Version of the payload layouts below; a consumer ignores any other.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Which role produced a payload.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -147,23 +147,40 @@ pub struct CurrentSetpoint {
     pub tau_ref: [f64; 2],
 }
 
-/// Switch states for both inverters, held by the plant until the next command.
+/// What a switch command tells the inverters: switch states held until the next command,
+/// or duty cycles modulated until the next command (centre-aligned PWM at the switching
+/// rate, a period starting when the command acts).
+pub mod modulation {
+    /// `legs` is in force.
+    pub const LEGS: u8 = 0;
+    /// `duty` is in force: each leg's upper switch is closed for that fraction of every
+    /// switching period, centred on the period, and the lower one the rest of it.
+    pub const PWM: u8 = 1;
+}
+
+/// Switch states or duty cycles for both inverters, in force until the next command.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fjstack::SwitchCommand.v1")]
+#[type_name("fjstack::SwitchCommand.v2")]
 pub struct SwitchCommand {
     /// Common header.
     pub header: Header,
-    /// Per joint, legs [a, b, c]: +1 upper switch on, -1 lower switch on, 0 open.
+    /// Per joint, legs [a, b, c]: +1 upper switch on, -1 lower switch on, 0 open (with
+    /// [`modulation::LEGS`]).
     pub legs: [[i8; 3]; 2],
+    /// [`modulation::LEGS`] or [`modulation::PWM`].
+    pub modulation: u8,
     /// Explicit padding, zero.
-    pub _pad: [u8; 2],
+    pub _pad: u8,
     /// Diagnostic: tau_d as the innermost law's chain received it (Nm).
     pub tau_d_in: [f64; 2],
     /// Diagnostic: the torque reference the chain tracked (Nm).
     pub tau_ref: [f64; 2],
     /// Diagnostic: the q-current reference the current loop tracked (A); 0 for the ERF.
     pub i_q_ref: [f64; 2],
+    /// Per joint, legs [a, b, c]: the fraction of a switching period the upper switch is
+    /// closed, 0..1 (with [`modulation::PWM`]; zero otherwise).
+    pub duty: [[f64; 3]; 2],
 }
 
 /// What the supervisor tells the roles (on the wire as u32: an enum read from shared
@@ -525,10 +542,21 @@ impl Validate for CurrentSetpoint {
 impl Validate for SwitchCommand {
     fn check(&self) -> Result<(), Reject> {
         protocol(&self.header)?;
-        if self.legs.iter().flatten().any(|l| !(-1..=1).contains(l)) {
-            return Err(Reject::OutOfRange("legs"));
+        match self.modulation {
+            modulation::LEGS if self.legs.iter().flatten().any(|l| !(-1..=1).contains(l)) => {
+                Err(Reject::OutOfRange("legs"))
+            }
+            modulation::LEGS => Ok(()),
+            modulation::PWM => {
+                let d = self.duty.as_flattened();
+                finite("duty", d)?;
+                if d.iter().any(|d| !(0.0..=1.0).contains(d)) {
+                    return Err(Reject::OutOfRange("duty"));
+                }
+                Ok(())
+            }
+            _ => Err(Reject::OutOfRange("modulation")),
         }
-        Ok(())
     }
 }
 

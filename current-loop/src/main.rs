@@ -1,4 +1,5 @@
-//! The current-loop process: a thin adapter around [`CurrentRole`] (see `run.rs`).
+//! The current-loop process: a thin adapter around [`CurrentRole`], the sliding-mode current
+//! law (see `run.rs`).
 
 mod run;
 
@@ -8,5 +9,8 @@ static ALLOC: fjstack_runtime::alloc_count::CountingAlloc =
     fjstack_runtime::alloc_count::CountingAlloc;
 
 fn main() -> std::process::ExitCode {
-    fjstack_runtime::process::exit_code("current-loop", run::run())
+    fjstack_runtime::process::exit_code(
+        "current-loop",
+        run::run::<fjstack_current_loop::CurrentRole>(),
+    )
 }

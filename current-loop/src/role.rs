@@ -43,10 +43,12 @@ impl CurrentRole {
                 origin,
             ),
             legs,
-            _pad: [0; 2],
+            modulation: fjstack_contract::messages::modulation::LEGS,
+            _pad: 0,
             tau_d_in: sp.map_or([0.0; 2], |c| c.tau_d_in),
             tau_ref: sp.map_or([0.0; 2], |c| c.tau_ref),
             i_q_ref,
+            duty: [[0.0; 3]; 2],
         }
     }
 }

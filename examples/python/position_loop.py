@@ -22,7 +22,7 @@ except ModuleNotFoundError:  # Python < 3.11
 
 import iceoryx2 as iox2
 
-PROTOCOL = 2
+PROTOCOL = 3
 ROLE_POSITION = 2
 RUN, STOP, SAFE_STATE = 1, 2, 3
 END_FINISHED = 1

@@ -32,6 +32,11 @@ pub struct FocParams {
     pub ts: f64,
     /// Closed-loop current bandwidth (Hz).
     pub bandwidth_hz: f64,
+    /// Periods between the sample and the period the voltage acts over: 1 for a drive that
+    /// samples, computes and updates its PWM at the next period boundary; 0 where the voltage
+    /// acts from the moment it is computed (the stack's current loop, whose command the
+    /// plant applies at its publication).
+    pub delay_periods: f64,
 }
 
 /// One period's output: the leg duty cycles and the voltages behind them.
@@ -56,6 +61,8 @@ pub struct FocCurrent {
     inductance: f64,
     flux: f64,
     u_pole: f64,
+    /// Periods from the sample to the middle of the period the voltage acts over.
+    advance: f64,
     /// Integrator states (V).
     integ: Dq,
 }
@@ -71,6 +78,7 @@ impl FocCurrent {
             inductance: p.inductance,
             flux: p.flux_linkage,
             u_pole: p.u_pole,
+            advance: p.delay_periods + 0.5,
             integ: Dq::default(),
         }
     }
@@ -87,8 +95,8 @@ impl FocCurrent {
 
     /// One switching period: measured currents `i` (A), references `i_ref` (A), electrical
     /// speed `omega_e` (rad/s) and angle `theta_e` (rad) at the sample. The voltage is
-    /// placed at the angle the rotor will have in the middle of the period it acts over (one
-    /// and a half periods on: one of computation, half of PWM).
+    /// placed at the angle the rotor will have in the middle of the period it acts over
+    /// (`delay_periods` and a half on).
     pub fn step(&mut self, i: Dq, i_ref: Dq, omega_e: f64, theta_e: f64) -> FocOutput {
         let e = Dq {
             d: i_ref.d - i.d,
@@ -102,7 +110,11 @@ impl FocCurrent {
                 + self.ki * self.ts * e.q
                 + omega_e * (l * i.d + self.flux),
         };
-        let m = svpwm(u_ref, theta_e + 1.5 * omega_e * self.ts, self.u_pole);
+        let m = svpwm(
+            u_ref,
+            theta_e + self.advance * omega_e * self.ts,
+            self.u_pole,
+        );
         // Anti-windup by conditional integration: while the hexagon limits an axis, its
         // integrator does not grow further in the direction that is cut off, and it never
         // holds more than the inverter can apply. (Back-calculating the whole excess instead

@@ -10,6 +10,7 @@ fn params() -> FocParams {
         u_pole: 60.0,
         ts: 50e-6,
         bandwidth_hz: 1000.0,
+        delay_periods: 1.0,
     }
 }
 

@@ -48,6 +48,8 @@ impl DriveRole {
             u_pole: p.u0(),
             ts,
             bandwidth_hz: config.drive.current_bandwidth_hz,
+            // It samples at the period's start and modulates the next period.
+            delay_periods: 1.0,
         });
         Self {
             plant,

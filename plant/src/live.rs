@@ -30,6 +30,10 @@ pub struct LivePlant {
     h_max: f64,
     /// Watchdog timeout (ns); 0 = off.
     watchdog_ns: u64,
+    /// The PWM period grid (ns): its origin, and its period (the switching period). New duty
+    /// cycles take effect at the next period boundary, as an inverter's shadow registers
+    /// latch them; switch states act at once.
+    grid: (u64, u64),
     /// Time the state is at (ns, CLOCK_MONOTONIC).
     pub last_ns: u64,
     last_cmd_ns: u64,
@@ -61,19 +65,28 @@ pub struct LivePlant {
 impl LivePlant {
     /// `plant` at `start_ns`, integrated in steps of at most `h_max` s, with the watchdog
     /// opening every switch `watchdog_ns` after the last command.
-    pub fn new(plant: PlantRole, start_ns: u64, h_max: f64, watchdog_ns: u64) -> Self {
+    pub fn new(
+        plant: PlantRole,
+        start_ns: u64,
+        h_max: f64,
+        watchdog_ns: u64,
+        switching_ns: u64,
+    ) -> Self {
         let open = SwitchCommand {
             header: Header::new(RoleId::Plant, 0, 0, Default::default(), Default::default()),
             legs: [[0; 3]; 2],
-            _pad: [0; 2],
+            modulation: fjstack_contract::messages::modulation::LEGS,
+            _pad: 0,
             tau_d_in: [0.0; 2],
             tau_ref: [0.0; 2],
             i_q_ref: [0.0; 2],
+            duty: [[0.0; 3]; 2],
         };
         Self {
             plant,
             h_max,
             watchdog_ns,
+            grid: (start_ns, switching_ns.max(1)),
             last_ns: start_ns,
             last_cmd_ns: start_ns,
             last_seq: 0,
@@ -99,16 +112,24 @@ impl LivePlant {
         }
         let reach = now.min(self.last_ns + MAX_CATCH_UP_NS);
         // The watchdog arms with the first command: before it the inverters are open anyway.
+        // A command waiting for its PWM boundary has been heard: it feeds the watchdog.
         let armed = self.last_seq != 0;
-        if armed
-            && self.watchdog_ns > 0
-            && !self.tripped
-            && now > self.last_cmd_ns + self.watchdog_ns
-        {
-            let trip_at = (self.last_cmd_ns + self.watchdog_ns).max(self.last_ns);
+        let heard = self.pending[..self.n_pending]
+            .iter()
+            .map(|(c, at)| {
+                if c.header.stamp_ns == 0 {
+                    *at
+                } else {
+                    c.header.stamp_ns
+                }
+            })
+            .fold(self.last_cmd_ns, u64::max);
+        if armed && self.watchdog_ns > 0 && !self.tripped && now > heard + self.watchdog_ns {
+            let trip_at = (heard + self.watchdog_ns).max(self.last_ns);
             self.advance_to(trip_at.min(reach));
             self.plant.open_all();
             self.in_force.legs = [[0; 3]; 2];
+            self.in_force.modulation = fjstack_contract::messages::modulation::LEGS;
             self.tripped = true;
             self.trips += 1;
             self.last_trip_ns = trip_at;
@@ -146,7 +167,11 @@ impl LivePlant {
             return;
         }
         let stamp = c.header.stamp_ns;
-        let at = if stamp == 0 { now } else { stamp.min(now) }.max(after);
+        let mut at = if stamp == 0 { now } else { stamp.min(now) }.max(after);
+        if c.modulation == fjstack_contract::messages::modulation::PWM {
+            let (origin, ts) = self.grid;
+            at = origin + (at.saturating_sub(origin)).div_ceil(ts) * ts;
+        }
         timers.record(hist::HOP_UPSTREAM, now.saturating_sub(stamp));
         // The first actuation behind each new sample: how long a new measurement takes to
         // reach the inverter through the cascade.
@@ -170,7 +195,17 @@ impl LivePlant {
     /// Applies the pending commands in order, each at its instant; the watchdog counts from
     /// the command's publication, so a plant that took it late does not trip on it.
     pub fn apply_pending(&mut self) {
-        for i in 0..self.n_pending {
+        self.apply_due(u64::MAX);
+    }
+
+    /// Applies the pending commands due by `now` (ns), in order, each at its instant; duty
+    /// cycles waiting for the next PWM boundary after `now` stay pending.
+    pub fn apply_due(&mut self, now: u64) {
+        let due = self.pending[..self.n_pending]
+            .iter()
+            .take_while(|(_, at)| *at <= now)
+            .count();
+        for i in 0..due {
             let (c, at) = self.pending[i];
             self.integrate_to(at);
             // A command stamped before the trip it ends was there in time: the trip was the
@@ -187,7 +222,8 @@ impl LivePlant {
             };
             self.tripped = false;
         }
-        self.n_pending = 0;
+        self.pending.copy_within(due..self.n_pending, 0);
+        self.n_pending -= due;
     }
 }
 
@@ -202,9 +238,12 @@ mod tests {
 
     fn live() -> LivePlant {
         let c = Config::preset(Profile::Default);
-        let plant = PlantRole::new(Plant::new(c.plant, [0.02, 1.35]));
+        let plant = PlantRole::new(
+            Plant::new(c.plant, [0.02, 1.35]),
+            1.0 / f64::from(c.rates.switching),
+        );
         // Watchdog: 2 switching periods of 50 us.
-        LivePlant::new(plant, T0, 12.5e-6, 100 * US)
+        LivePlant::new(plant, T0, 12.5e-6, 100 * US, 50 * US)
     }
 
     fn cmd(seq: u64, legs: i8) -> SwitchCommand {
@@ -217,10 +256,12 @@ mod tests {
                 Default::default(),
             ),
             legs: [[legs, -legs, 0]; 2],
-            _pad: [0; 2],
+            modulation: fjstack_contract::messages::modulation::LEGS,
+            _pad: 0,
             tau_d_in: [0.0; 2],
             tau_ref: [0.0; 2],
             i_q_ref: [0.0; 2],
+            duty: [[0.0; 3]; 2],
         }
     }
 
@@ -345,5 +386,50 @@ mod tests {
         assert_eq!(l.lost_ns, 750_000 * US);
         assert_eq!(l.trips, 1);
         assert_eq!(l.trip_ns, vec![T0 + 100 * US]);
+    }
+
+    /// Duty cycles wait for the next boundary of the PWM grid (every 50 us from T0), as an
+    /// inverter's shadow registers latch them; a command waiting there feeds the watchdog.
+    #[test]
+    fn duty_cycles_take_effect_at_the_next_pwm_boundary() {
+        let mut l = live();
+        let mut timers = Timers::new();
+        let pwm = |seq: u64, stamp_us: u64| {
+            let mut c = cmd(seq, 0);
+            c.modulation = fjstack_contract::messages::modulation::PWM;
+            c.duty = [[0.7, 0.3, 0.5]; 2];
+            c.header.stamp_ns = T0 + stamp_us * US;
+            c
+        };
+        l.arrive(pwm(1, 10), T0 + 12 * US, &mut timers);
+        assert_eq!(
+            l.pending[0].1,
+            T0 + 50 * US,
+            "latched at the boundary after its stamp"
+        );
+        l.apply_due(T0 + 40 * US);
+        assert_eq!(l.n_pending, 1, "not yet due");
+        l.apply_due(T0 + 60 * US);
+        assert_eq!((l.n_pending, l.last_ns), (0, T0 + 50 * US));
+        // Published at 140 us, due at 150 us: at 205 us the watchdog (100 us) has not run out,
+        // since the command was heard at 140 us though it acts only from 150 us.
+        l.arrive(pwm(2, 140), T0 + 141 * US, &mut timers);
+        l.integrate_to(T0 + 145 * US);
+        l.apply_due(T0 + 145 * US);
+        l.integrate_to(T0 + 205 * US);
+        assert_eq!(l.trips, 0);
+        l.apply_due(T0 + 205 * US);
+        assert_eq!(
+            l.in_force.modulation,
+            fjstack_contract::messages::modulation::PWM
+        );
+        // Silence from 140 us on: the trip at 240 us opens the inverters and ends the PWM.
+        l.integrate_to(T0 + 400 * US);
+        assert_eq!(l.trip_ns, vec![T0 + 240 * US]);
+        assert_eq!(
+            l.in_force.modulation,
+            fjstack_contract::messages::modulation::LEGS
+        );
+        assert!(l.plant.legs().iter().all(|j| j.is_open()));
     }
 }

@@ -15,6 +15,13 @@ impl Plant {
     /// a, b, c; the fraction of the period each upper switch is closed, 0..1), in RK4 steps of
     /// at most `ts / n` and never across a switching edge.
     pub fn advance_pwm(&mut self, duty: &[[f64; 3]; 2], ts: f64, n: u32) {
+        self.advance_pwm_span(duty, ts, 0.0, 1.0, n);
+    }
+
+    /// Integrates the part [`from`, `to`] (fractions of the period, 0..1) of one switching
+    /// period `ts` (s) of centre-aligned PWM with `duty`, in RK4 steps of at most `ts / n`,
+    /// never across a switching edge.
+    pub fn advance_pwm_span(&mut self, duty: &[[f64; 3]; 2], ts: f64, from: f64, to: f64, n: u32) {
         let mut edges = [0.0f64; EDGES];
         let mut m = 0;
         for d in duty.iter().flatten() {
@@ -35,11 +42,15 @@ impl Plant {
         }
         let h_max = ts / f64::from(n.max(1));
         for w in edges.windows(2) {
-            let len = (w[1] - w[0]) * ts;
+            let (a, b) = (w[0].max(from), w[1].min(to));
+            if b <= a {
+                continue;
+            }
+            let len = (b - a) * ts;
             if len <= ts * 1e-9 {
                 continue;
             }
-            let mid = 0.5 * (w[0] + w[1]);
+            let mid = 0.5 * (a + b);
             let legs = duty.map(|dj| {
                 JointLegs(dj.map(|d| {
                     if (mid - 0.5).abs() < 0.5 * d.clamp(0.0, 1.0) {
@@ -83,5 +94,47 @@ mod tests {
             c.state().i_d[0].hypot(c.state().i_q[0]) < 1e-6,
             "no voltage, no current"
         );
+    }
+
+    /// A duty-cycle command modulates period after period until the next command, whatever
+    /// the pieces the time comes in; an out-of-range duty opens every switch.
+    #[test]
+    fn a_pwm_command_modulates_until_the_next_and_bad_duties_open_the_inverters() {
+        use crate::PlantRole;
+        use fjstack_contract::messages::{modulation, Header, RoleId, SwitchCommand};
+        let ts = 50e-6;
+        let mut c = SwitchCommand {
+            header: Header::new(
+                RoleId::Current,
+                1,
+                0,
+                Default::default(),
+                Default::default(),
+            ),
+            legs: [[0; 3]; 2],
+            modulation: modulation::PWM,
+            _pad: 0,
+            tau_d_in: [0.0; 2],
+            tau_ref: [0.0; 2],
+            i_q_ref: [0.0; 2],
+            duty: [[0.8, 0.2, 0.5]; 2],
+        };
+        let (mut whole, mut pieces) = (PlantRole::new(plant(), ts), PlantRole::new(plant(), ts));
+        whole.command(&c);
+        pieces.command(&c);
+        whole.advance(3.0 * ts, 4);
+        // The same three periods in uneven pieces, as a plant on wall-clock time takes them.
+        for dt in [13e-6, 40e-6, 7e-6, 61e-6, 29e-6] {
+            pieces.advance_by(dt, ts / 4.0);
+        }
+        for j in 0..2 {
+            let (a, b) = (whole.plant().state().i_q[j], pieces.plant().state().i_q[j]);
+            assert!((a - b).abs() < 1e-6 * a.abs().max(1.0), "{a} {b}");
+            assert!(a.abs() > 0.01, "a voltage acted");
+        }
+        c.duty[1][2] = 1.5;
+        whole.command(&c);
+        assert_eq!(whole.rejected(), 1);
+        assert!(whole.legs().iter().all(|l| l.is_open()));
     }
 }

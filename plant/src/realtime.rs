@@ -34,6 +34,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         go.epoch_ns,
         1.0 / (f64::from(config.rates.switching) * f64::from(config.sim.rk4_substeps)),
         u64::from(rt.watchdog_periods) * switching_ns,
+        switching_ns,
     );
     let stats_every = (1_000_000_000 / period_ns).max(1);
     // One cycle per sensor period of the run: the deadlines 0 .. duration x rate.
@@ -69,8 +70,9 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         ports::drain(&ports.commands, |c| {
             live.arrive(*c, monotonic_ns(), &mut p.timers)
         })?;
-        live.apply_pending();
-        live.integrate_to(monotonic_ns());
+        let now = monotonic_ns();
+        live.apply_due(now);
+        live.integrate_to(now);
         let t = traj_s(live.last_ns);
         let tick = base_tick(wake.deadline_ns - go.epoch_ns, config.rates.switching);
         let s = live.plant.sample(tick, t);

@@ -52,7 +52,10 @@ pub fn run() -> Result<(), RoleError> {
     // The arm starts on the trajectory.
     let circle = Circle::new(config.trajectory.clone(), config.plant.link_length);
     let mut run = PlantRun {
-        plant: PlantRole::new(Plant::new(config.plant.clone(), circle.at(0.0).q)),
+        plant: PlantRole::new(
+            Plant::new(config.plant.clone(), circle.at(0.0).q),
+            1.0 / f64::from(config.rates.switching),
+        ),
         events: Events::new(),
     };
     let result = match p.args.clock {

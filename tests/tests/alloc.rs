@@ -57,7 +57,10 @@ fn role_steps_do_not_allocate() {
     for ctrl in Controller::ALL {
         let config = Config::preset(Profile::Default);
         let circle = Circle::new(config.trajectory.clone(), config.plant.link_length);
-        let mut plant = PlantRole::new(Plant::new(config.plant.clone(), circle.at(0.0).q));
+        let mut plant = PlantRole::new(
+            Plant::new(config.plant.clone(), circle.at(0.0).q),
+            1.0 / f64::from(config.rates.switching),
+        );
         let mut position = PositionRole::new(&config);
         let mut torque = TorqueRole::new(&config, ctrl);
         let mut current = CurrentRole::new();
@@ -113,10 +116,10 @@ fn ports_allocate_only_the_iceoryx2_loan() {
         let subscriber = stack.subscriber::<SensorSample>(services::SENSORS).unwrap();
         let notifier = stack.notifier(services::DONE).unwrap();
         let listener = stack.listener(services::DONE).unwrap();
-        let mut sample = PlantRole::new(Plant::new(
-            Config::preset(Profile::Default).plant,
-            [0.0, 1.0],
-        ))
+        let mut sample = PlantRole::new(
+            Plant::new(Config::preset(Profile::Default).plant, [0.0, 1.0]),
+            5e-5,
+        )
         .sample(0, 0.0);
         // Start-up: the first exchange maps the peer's memory.
         for _ in 0..3 {

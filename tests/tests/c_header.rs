@@ -76,7 +76,7 @@ fn generate() -> String {
         usize_is_size_t: true,
         style: cbindgen::Style::Type,
         header: Some(
-            "/* fjstack wire types, protocol version 2. Generated from \
+            "/* fjstack wire types, protocol version 3. Generated from \
              contract/src/messages.rs by cbindgen\n   (tests/tests/c_header.rs); do not edit. \
              Units and semantics: docs/CONTRACT.md. */\n#ifndef FJSTACK_H\n#define FJSTACK_H"
                 .into(),
@@ -93,6 +93,12 @@ fn generate() -> String {
         .collect();
     cfg.export.prefix = Some("fjstack_".into());
     cfg.enumeration.prefix_with_name = true;
+    // The modulation kinds live in a module too.
+    for k in ["LEGS", "PWM"] {
+        cfg.export
+            .rename
+            .insert(k.into(), format!("MODULATION_{k}"));
+    }
     // The histogram slots live in a module: give them a name that says so.
     for k in [
         "WAKE_LATENESS",
@@ -129,7 +135,7 @@ fn header_is_what_the_generator_gives() {
         "contract/include/fjstack.h is stale: run `FJSTACK_BLESS=1 cargo test --release -p \
          fjstack-tests --test c_header` and commit it"
     );
-    assert_eq!(messages::PROTOCOL_VERSION, 2, "update the header's comment");
+    assert_eq!(messages::PROTOCOL_VERSION, 3, "update the header's comment");
 }
 
 /// Rust's layout: (size, align, field offsets) per type.
@@ -185,10 +191,12 @@ fn rust_layout() -> BTreeMap<&'static str, (usize, usize, BTreeMap<&'static str,
         SwitchCommand {
             header,
             legs,
+            modulation,
             _pad,
             tau_d_in,
             tau_ref,
-            i_q_ref
+            i_q_ref,
+            duty
         },
         Control {
             header,

@@ -62,10 +62,12 @@ fn peer(id: &str) -> (u64, u64) {
                     s.header.origin,
                 ),
                 legs: [[0; 3]; 2],
-                _pad: [0; 2],
+                modulation: fjstack_contract::messages::modulation::LEGS,
+                _pad: 0,
                 tau_d_in: [0.0; 2],
                 tau_ref: [0.0; 2],
                 i_q_ref: [0.0; 2],
+                duty: [[0.0; 3]; 2],
             };
             if cycles % 7 == 0 {
                 c.header.protocol = 99;

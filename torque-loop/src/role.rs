@@ -108,10 +108,12 @@ impl TorqueRole {
                 TorqueOutput::Switch(SwitchCommand {
                     header,
                     legs,
-                    _pad: [0; 2],
+                    modulation: fjstack_contract::messages::modulation::LEGS,
+                    _pad: 0,
                     tau_d_in,
                     tau_ref: r.map(|x| x.r),
                     i_q_ref: [0.0; 2],
+                    duty: [[0.0; 3]; 2],
                 })
             }
             Law::Sme(sme, f) => {

@@ -30,7 +30,10 @@ pub fn run_case(config: &Config, controller: Controller) -> CaseRun {
     }
     let schedule = Schedule::new(&config.rates, controller);
     let circle = Circle::new(config.trajectory.clone(), config.plant.link_length);
-    let mut plant = PlantRole::new(Plant::new(config.plant.clone(), circle.at(0.0).q));
+    let mut plant = PlantRole::new(
+        Plant::new(config.plant.clone(), circle.at(0.0).q),
+        1.0 / f64::from(config.rates.switching),
+    );
     let mut position = PositionRole::new(config);
     let mut torque = TorqueRole::new(config, controller);
     let mut current = CurrentRole::new();
