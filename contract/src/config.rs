@@ -497,6 +497,12 @@ impl Config {
             3_600_000.0,
         );
         c.int("supervision.priority", u32::from(sv.priority), 0, 99);
+        c.int(
+            "supervision.recorder-priority",
+            u32::from(sv.recorder_priority),
+            0,
+            99,
+        );
         if sv.cpu < -1 || sv.cpu > 1023 {
             c.fail(
                 "supervision.cpu",

@@ -14,6 +14,19 @@ pub enum InitialCondition {
     Equilibrium,
 }
 
+/// How the plant integrates duty cycles (`modulation::PWM` commands and the emulated drive).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PwmModel {
+    /// The period-average pole voltages, (2 d - 1) u0 per leg: no switching ripple, as cheap
+    /// as held switch states (what a 20-kHz plant on a loaded CPU can afford in real time).
+    #[default]
+    Averaged,
+    /// Centre-aligned PWM integrated edge to edge (up to 13 pieces per period): the current
+    /// ripple of the switching included, at several times the cost.
+    Switched,
+}
+
 /// The robot, its joints, motors and inverters (MODEL.md 2, Tables 1-3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
@@ -48,6 +61,8 @@ pub struct PlantParams {
     pub dc_link_voltage: f64,
     /// Start state.
     pub initial: InitialCondition,
+    /// How duty cycles are integrated.
+    pub pwm_model: PwmModel,
 }
 
 impl PlantParams {
@@ -96,6 +111,7 @@ impl PlantParams {
             pole_pairs: 4.0,
             dc_link_voltage: 120.0,
             initial: InitialCondition::Unloaded,
+            pwm_model: PwmModel::Averaged,
         }
     }
 }

@@ -29,6 +29,11 @@ pub struct SupervisionParams {
     /// CPU of the monitor during a real-time run; -1 = every CPU but those of the roles
     /// that spin (their `wait` is `spin`).
     pub cpu: i32,
+    /// SCHED_FIFO priority of the recorder thread during a real-time run (0 = the default
+    /// policy). Above the plant's, below the monitor's: it drains a millisecond of samples in
+    /// a few microseconds, and below the plant it was measured starved for up to 190 ms
+    /// (FIFO 70; thousands of samples lost past its 100-ms queues), above it never past 13 ms.
+    pub recorder_priority: u8,
 }
 
 impl Default for SupervisionParams {
@@ -41,6 +46,7 @@ impl Default for SupervisionParams {
             supervisor_timeout_ms: 500.0,
             priority: 80,
             cpu: -1,
+            recorder_priority: 79,
         }
     }
 }

@@ -196,6 +196,13 @@ impl Dynamics {
         )
     }
 
+    /// The period-average pole voltages of centre-aligned PWM with leg duty cycles `duty`:
+    /// (2 d - 1) u0 per leg.
+    #[inline]
+    pub(crate) fn drive_average(&self, duty: &[[f64; 3]; 2]) -> Drive {
+        Drive(duty.map(|d| Some(Abc(d.map(|x| (2.0 * x.clamp(0.0, 1.0) - 1.0) * self.u0)))))
+    }
+
     /// dx/dt with the switch states `legs` held.
     #[inline]
     pub fn derivative(&self, x: &State, legs: &[JointLegs; 2]) -> State {

@@ -112,18 +112,21 @@ impl LivePlant {
         }
         let reach = now.min(self.last_ns + MAX_CATCH_UP_NS);
         // The watchdog arms with the first command: before it the inverters are open anyway.
-        // A command waiting for its PWM boundary has been heard: it feeds the watchdog.
+        // A command waiting for its PWM boundary has been heard: it feeds the watchdog, if it
+        // came before the watchdog ran out.
         let armed = self.last_seq != 0;
-        let heard = self.pending[..self.n_pending]
-            .iter()
-            .map(|(c, at)| {
-                if c.header.stamp_ns == 0 {
-                    *at
-                } else {
-                    c.header.stamp_ns
-                }
-            })
-            .fold(self.last_cmd_ns, u64::max);
+        let mut heard = self.last_cmd_ns;
+        for (c, at) in &self.pending[..self.n_pending] {
+            let stamp = if c.header.stamp_ns == 0 {
+                *at
+            } else {
+                c.header.stamp_ns
+            };
+            if stamp > heard + self.watchdog_ns {
+                break;
+            }
+            heard = heard.max(stamp);
+        }
         if armed && self.watchdog_ns > 0 && !self.tripped && now > heard + self.watchdog_ns {
             let trip_at = (heard + self.watchdog_ns).max(self.last_ns);
             self.advance_to(trip_at.min(reach));
@@ -411,9 +414,10 @@ mod tests {
         assert_eq!(l.n_pending, 1, "not yet due");
         l.apply_due(T0 + 60 * US);
         assert_eq!((l.n_pending, l.last_ns), (0, T0 + 50 * US));
-        // Published at 140 us, due at 150 us: at 205 us the watchdog (100 us) has not run out,
-        // since the command was heard at 140 us though it acts only from 150 us.
-        l.arrive(pwm(2, 140), T0 + 141 * US, &mut timers);
+        // Published at 105 us (within the watchdog's 100 us of the first, stamped 10 us), due
+        // at 150 us: at 205 us the watchdog has not run out, since the command was heard at
+        // 105 us though it acts only from 150 us.
+        l.arrive(pwm(2, 105), T0 + 106 * US, &mut timers);
         l.integrate_to(T0 + 145 * US);
         l.apply_due(T0 + 145 * US);
         l.integrate_to(T0 + 205 * US);
@@ -423,13 +427,21 @@ mod tests {
             l.in_force.modulation,
             fjstack_contract::messages::modulation::PWM
         );
-        // Silence from 140 us on: the trip at 240 us opens the inverters and ends the PWM.
+        // Silence from 105 us on: the trip at 205 us opens the inverters and ends the PWM.
         l.integrate_to(T0 + 400 * US);
-        assert_eq!(l.trip_ns, vec![T0 + 240 * US]);
+        assert_eq!(l.trip_ns, vec![T0 + 205 * US]);
         assert_eq!(
             l.in_force.modulation,
             fjstack_contract::messages::modulation::LEGS
         );
         assert!(l.plant.legs().iter().all(|j| j.is_open()));
+        // A command heard only after the watchdog ran out does not undo the trip.
+        l.arrive(pwm(3, 480), T0 + 481 * US, &mut timers);
+        l.integrate_to(T0 + 600 * US);
+        assert_eq!(l.trips, 1, "re-armed only when applied");
+        l.arrive(pwm(4, 700), T0 + 701 * US, &mut timers);
+        l.apply_due(T0 + 701 * US);
+        l.integrate_to(T0 + 760 * US);
+        assert_eq!(l.trips, 2, "the silence from 480 us to 700 us tripped it");
     }
 }

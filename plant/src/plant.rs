@@ -100,14 +100,20 @@ impl Plant {
     }
 
     fn rk4(&mut self, legs: &[JointLegs; 2], h: f64) {
+        let drive = self.dynamics.drive(legs);
+        self.rk4_with(&drive, h);
+        self.extinguish_freewheeling(legs, h);
+    }
+
+    /// One RK4 step of `h` with the pole voltages `drive` held.
+    fn rk4_with(&mut self, drive: &crate::dynamics::Drive, h: f64) {
         let base = match self.base {
             Some(b) if !self.steps.is_multiple_of(REANCHOR_STEPS) => b,
             _ => AngleBase::at(&self.dynamics, &self.state),
         };
-        let drive = self.dynamics.drive(legs);
         let f = |x: &[f64; 12]| {
             self.dynamics
-                .derivative_near(&State::from_array(x), &drive, &base)
+                .derivative_near(&State::from_array(x), drive, &base)
                 .to_array()
         };
         let x0 = self.state.to_array();
@@ -120,7 +126,6 @@ impl Plant {
             x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
         }
         self.state = State::from_array(&x);
-        self.extinguish_freewheeling(legs, h);
         self.base = Some(base.moved_to(&self.dynamics, &self.state));
         self.steps += 1;
     }
@@ -135,6 +140,16 @@ impl Plant {
                 self.state.i_d[j] = 0.0;
                 self.state.i_q[j] = 0.0;
             }
+        }
+    }
+
+    /// Integrates `dt` seconds in `n` equal RK4 steps with the period-average voltages of
+    /// PWM with leg duty cycles `duty` (the averaged inverter model: no switching ripple).
+    pub fn advance_average(&mut self, duty: &[[f64; 3]; 2], dt: f64, n: u32) {
+        let drive = self.dynamics.drive_average(duty);
+        let h = dt / f64::from(n.max(1));
+        for _ in 0..n.max(1) {
+            self.rk4_with(&drive, h);
         }
     }
 

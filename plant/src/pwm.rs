@@ -5,6 +5,7 @@
 //! average of it.
 
 use crate::Plant;
+use fjstack_contract::params::PwmModel;
 use fjstack_contract::{JointLegs, LegState};
 
 /// Edges per period: two per leg, six legs, and the period's ends.
@@ -21,7 +22,15 @@ impl Plant {
     /// Integrates the part [`from`, `to`] (fractions of the period, 0..1) of one switching
     /// period `ts` (s) of centre-aligned PWM with `duty`, in RK4 steps of at most `ts / n`,
     /// never across a switching edge.
+    /// With `plant.pwm-model = "averaged"` the span is integrated with the period-average
+    /// voltages instead, in `n` steps per period.
     pub fn advance_pwm_span(&mut self, duty: &[[f64; 3]; 2], ts: f64, from: f64, to: f64, n: u32) {
+        if self.dynamics().params().pwm_model == PwmModel::Averaged {
+            let span = (to - from).max(0.0);
+            let steps = (span * f64::from(n.max(1))).ceil().max(1.0) as u32;
+            self.advance_average(duty, span * ts, steps);
+            return;
+        }
         let mut edges = [0.0f64; EDGES];
         let mut m = 0;
         for d in duty.iter().flatten() {
@@ -72,7 +81,9 @@ mod tests {
     use fjstack_contract::JointLegs;
 
     fn plant() -> Plant {
-        Plant::new(Config::preset(Profile::Default).plant, [0.3, 0.6])
+        let mut p = Config::preset(Profile::Default).plant;
+        p.pwm_model = fjstack_contract::params::PwmModel::Switched;
+        Plant::new(p, [0.3, 0.6])
     }
 
     /// Duty 1 on every leg is the upper switches closed all period; 0.5 everywhere a zero

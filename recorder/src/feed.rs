@@ -81,6 +81,9 @@ pub struct Recording {
     /// from a sample's publication to that of the first command computed behind it, the
     /// instant the plant takes the command to act.
     pub timers: Timers,
+    /// Longest wall time between two drains of the recorder's queues (ms; set by the process
+    /// that runs the feed): what its queues had to hold.
+    pub longest_gap_ms: f64,
 }
 
 /// The recorder of one run, fed sample by sample.
@@ -321,6 +324,7 @@ impl Feed {
             silences: self.silences,
             silence_t_s: self.silence_t_s,
             timers: self.timers,
+            longest_gap_ms: 0.0,
         }
     }
 }

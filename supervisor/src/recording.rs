@@ -118,6 +118,9 @@ impl RecorderThread {
                     Cut::Switch => 0,
                 };
                 let feed = Feed::new(&config, base).delayed(delay);
+                if clock == ClockKind::Realtime {
+                    realtime_priority(config.supervision.recorder_priority);
+                }
                 record(&ports, feed, cut, &stop_t, &diverged_t)
             })
             .context("starting the recorder thread")?;
@@ -150,6 +153,26 @@ impl RecorderThread {
     }
 }
 
+/// SCHED_FIFO at `priority` for the calling thread (0: left at the default policy); a refusal
+/// is said once and the recorder goes on, counting what it misses.
+fn realtime_priority(priority: u8) {
+    if priority == 0 {
+        return;
+    }
+    let p =
+        thread_priority::ThreadPriority::Crossplatform(priority.min(99).try_into().expect("0-99"));
+    let fifo = thread_priority::ThreadSchedulePolicy::Realtime(
+        thread_priority::RealtimeThreadSchedulePolicy::Fifo,
+    );
+    if let Err(e) = thread_priority::set_thread_priority_and_policy(
+        thread_priority::thread_native_id(),
+        p,
+        fifo,
+    ) {
+        eprintln!("supervisor: recorder going on without SCHED_FIFO {priority} ({e:?})");
+    }
+}
+
 fn record(
     ports: &Ports,
     mut feed: Feed,
@@ -158,9 +181,13 @@ fn record(
     diverged: &AtomicBool,
 ) -> anyhow::Result<Recording> {
     let mut ended = false;
+    let (mut last, mut gap) = (fjstack_runtime::monotonic_ns(), 0u64);
     while !stop.load(Ordering::Relaxed) {
         let woken = ports::wait_events(&ports.wake, Duration::from_millis(1))?;
         if !ended {
+            let now = fjstack_runtime::monotonic_ns();
+            gap = gap.max(now - last);
+            last = now;
             ports.drain(&mut feed, cut)?;
             diverged.store(feed.diverged(), Ordering::Relaxed);
         }
@@ -174,5 +201,7 @@ fn record(
     if !ended {
         ports.drain(&mut feed, cut)?;
     }
-    Ok(feed.finish())
+    let mut rec = feed.finish();
+    rec.longest_gap_ms = gap as f64 * 1e-6;
+    Ok(rec)
 }

@@ -194,6 +194,9 @@ pub struct RecordingReport {
     pub command_silences: u64,
     /// Trajectory times at which those watchdogs ran out (s; the first 100,000).
     pub command_silence_t_s: Vec<f64>,
+    /// Longest wall time between two drains of the recorder's queues (ms); its queues hold
+    /// about 100 ms of 20-kHz samples.
+    pub longest_gap_ms: f64,
 }
 
 /// What the recorder received of one service.
@@ -226,6 +229,7 @@ impl From<&fjstack_recorder::Recording> for RecordingReport {
             missed_telemetry_rows: r.missed_rows,
             command_silences: r.silences,
             command_silence_t_s: r.silence_t_s.clone(),
+            longest_gap_ms: r.longest_gap_ms,
         }
     }
 }
