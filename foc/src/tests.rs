@@ -77,6 +77,34 @@ fn a_small_step_rises_in_three_periods_with_little_overshoot() {
     assert!((trace[399] - 1.0).abs() < 1e-3, "{}", trace[399]);
 }
 
+/// Without the computation delay (`current-loop-foc`: the plant applies its duty cycles from
+/// their publication on) the loop per period is i(k+1) = i(k) + g (i_ref - i(k)), g = 0.31:
+/// first order, pole 0.69, no overshoot, 10-90 % in ln 9 / -ln 0.69 = 5.9 periods (0.3 ms at
+/// 20 kHz), still three times inside the 10-kHz torque loop's period.
+#[test]
+fn without_delay_a_small_step_rises_first_order_without_overshoot() {
+    let mut p = params();
+    p.delay_periods = 0.0;
+    let mut foc = FocCurrent::new(&p);
+    let a = (-p.resistance / p.inductance * p.ts).exp();
+    let mut i = Dq::default();
+    let mut trace = Vec::new();
+    for _ in 0..400 {
+        let u = foc.step(i, Dq { d: 0.0, q: 1.0 }, 0.0, 0.0).u_applied;
+        // The voltage acts over the period that follows the sample at once.
+        let step = |i: f64, u: f64| u / p.resistance + (i - u / p.resistance) * a;
+        i = Dq {
+            d: step(i.d, u.d),
+            q: step(i.q, u.q),
+        };
+        trace.push(i.q);
+    }
+    let (rise, overshoot) = rise_and_overshoot(&trace, 1.0, p.ts);
+    assert!((0.25e-3..=0.35e-3).contains(&rise), "rise {rise} s");
+    assert!(overshoot < 0.005, "overshoot {overshoot}");
+    assert!((trace[399] - 1.0).abs() < 1e-3, "{}", trace[399]);
+}
+
 #[test]
 fn a_step_beyond_the_voltage_limit_does_not_wind_up() {
     let p = params();

@@ -52,7 +52,7 @@ pub struct RoleArgs {
     /// Clock.
     #[arg(long, value_enum)]
     pub clock: ClockKind,
-    /// Output directory: the plant's telemetry and tracking figures, every role's .hlog.
+    /// Output directory: the plant's inverter events, every role's .hlog.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// A fault to inject into this role (`supervisor run --fault`); repeatable.

@@ -122,7 +122,7 @@ pub struct StackRun<'a> {
     pub roles: Vec<RoleSpec>,
     /// Arguments every role gets (config, controller, clock, stack id).
     pub common_args: Vec<String>,
-    /// The case's output directory (the plant's telemetry, every role's .hlog).
+    /// The case's output directory (the plant's inverter events, every role's .hlog).
     pub plant_out: &'a Path,
     /// Give up after this much wall time.
     pub wall_limit: Duration,
@@ -458,7 +458,8 @@ impl StackRun<'_> {
         None
     }
 
-    /// How long the roles may take to stop: the plant writes its recording after the stop.
+    /// How long the roles may take to stop (the plant writes its inverter events, the
+    /// recorder drains what is queued).
     fn stop_wait(&self) -> Duration {
         Duration::from_secs_f64(5.0 + 0.1 * self.config.sim.duration)
     }
