@@ -22,6 +22,8 @@ pub enum Command {
     Sim(SimArgs),
     /// Run the multi-process stack over iceoryx2 (lockstep or real time).
     Run(RunArgs),
+    /// Run every combination of a parameter envelope offline and judge the criteria on each.
+    Sweep(SweepArgs),
     /// Measure the machine's floor and compare iceoryx2 with a Unix socket and a shared atomic.
     Bench(BenchArgs),
     /// Validate a configuration file and print the effective configuration.
@@ -37,6 +39,41 @@ pub enum Command {
     Completions(CompletionsArgs),
     /// Print the manual page (roff) to stdout.
     Man,
+}
+
+/// Options of `sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The sweep file: `[base]` laid over the profile, `[vary]` keys with lists of values,
+    /// `[cases]` controllers and stiffnesses (see config/sweep-envelope.toml).
+    #[arg(required_unless_present = "merge")]
+    pub file: Option<PathBuf>,
+    /// Preset to lay it over (default: `base.profile`, else default).
+    #[arg(long, value_parser = parse_profile)]
+    pub profile: Option<Profile>,
+    /// Output directory.
+    #[arg(long, default_value = "fjstack-sweep")]
+    pub out: PathBuf,
+    /// Workers (default: one per core); the outputs do not depend on it.
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Run only the I-th of N disjoint shares of the combinations (1 <= I <= N).
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<crate::sweep::Shard>,
+    /// Merge the output directories of shard runs into --out instead of running.
+    #[arg(long, num_args = 1.., conflicts_with_all = ["file", "shard"])]
+    pub merge: Vec<PathBuf>,
+    /// The margin plot: a criterion and two varied keys, `A2:plant.inductance,rates.switching`
+    /// (default: A2 over the first two keys).
+    #[arg(long)]
+    pub plot: Option<String>,
+    /// Progress over the cases on stderr.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub progress: crate::progress::ProgressMode,
+}
+
+fn parse_shard(s: &str) -> Result<crate::sweep::Shard, String> {
+    s.parse()
 }
 
 /// Options of `report`.

@@ -34,6 +34,11 @@ pub struct Verdict {
     pub outcome: Outcome,
     /// Figures and limits, on one line.
     pub detail: String,
+    /// The worst figure over its limit, oriented so that below 1 holds (a lower bound is
+    /// inverted: limit / value); null where it was not judged or is not a ratio (a
+    /// divergence, a saturation, a run that never reached the window).
+    #[serde(default)]
+    pub margin: Option<f64>,
 }
 
 const K_HIGH: f64 = 1e4;
@@ -49,12 +54,17 @@ fn find<'a>(cases: &'a [CaseReport], ctrl: &str, k: f64) -> Option<&'a CaseRepor
     })
 }
 
+/// One check: holds, its figures on one line, its margin (value / limit, below 1 holds).
+type Part = (bool, String, f64);
+
 struct Judge {
     out: Vec<Verdict>,
 }
 
 impl Judge {
-    fn push(&mut self, id: &str, claim: &str, result: Option<(bool, String)>, required: bool) {
+    fn push(&mut self, id: &str, claim: &str, result: Option<Part>, required: bool) {
+        let margin = result.as_ref().map(|p| p.2).filter(|m| m.is_finite());
+        let result = result.map(|(ok, d, _)| (ok, d));
         let (outcome, detail) = match result {
             None => (
                 Outcome::NotApplicable,
@@ -72,6 +82,7 @@ impl Judge {
             claim: claim.into(),
             outcome,
             detail,
+            margin,
         });
     }
 }
@@ -107,6 +118,13 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         let max = or_nan(t.max_qe_w1_rad);
         let bounded = c.controller == "spa" || max.iter().all(|e| *e < 5e-3);
         let ok = !t.diverged && t.tau_d_saturated_s == 0.0 && bounded;
+        let margin = if t.diverged || t.tau_d_saturated_s > 0.0 {
+            f64::INFINITY
+        } else if c.controller == "spa" {
+            0.0
+        } else {
+            max[0].max(max[1]) / 5e-3
+        };
         (
             ok,
             format!(
@@ -116,6 +134,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
                 fmt2(max),
                 t.tau_d_saturated_s
             ),
+            margin,
         )
     })
     .collect();
@@ -131,6 +150,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
             (
                 r.iter().all(|e| *e <= 2e-3),
                 format!("{} {} <= 2e-3", c.controller, fmt2(r)),
+                r[0].max(r[1]) / 2e-3,
             )
         })
         .collect();
@@ -157,6 +177,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
             (
                 r.iter().all(|v| *v <= 4.0),
                 format!("SPA/ERF {:.2}/{:.2} <= 4", r[0], r[1]),
+                r[0].max(r[1]) / 4.0,
             )
         });
     j.push(
@@ -178,6 +199,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
                     "SPA/ERF {:.1}/{:.1} >= 10; SPA saturation episodes {n} >= 2",
                     r[0], r[1]
                 ),
+                (10.0 / r[0].min(r[1])).max(2.0 / n as f64),
             )
         });
     j.push(
@@ -196,6 +218,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
             (
                 r.iter().all(|v| *v <= 2.0),
                 format!("{} {:.2}/{:.2} <= 2", lo.controller, r[0], r[1]),
+                r[0].max(r[1]) / 2.0,
             )
         })
         .collect();
@@ -213,7 +236,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         .map(|(s, e)| {
             let r =
                 or_nan(s.tracking.rms_tau_err_w2_nm)[0] / or_nan(e.tracking.rms_tau_err_w2_nm)[0];
-            (r >= 2.0, format!("SME/ERF {r:.2} >= 2"))
+            (r >= 2.0, format!("SME/ERF {r:.2} >= 2"), 2.0 / r)
         });
     j.push(
         "A6",
@@ -229,6 +252,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         (
             r.iter().all(|v| *v <= lim),
             format!("{:.2}/{:.2} Nm <= {lim} Nm", r[0], r[1]),
+            r[0].max(r[1]) / lim,
         )
     });
     j.push(
@@ -252,6 +276,7 @@ pub fn judge(profile: Profile, cases: &[CaseReport]) -> Vec<Verdict> {
         (
             (3e-3..=1.5e-2).contains(&v),
             format!("{}@{} {v:.2e}", c.controller, c.stiffness),
+            (v / 1.5e-2).max(3e-3 / v),
         )
     })
     .collect();
@@ -270,10 +295,15 @@ fn or_nan(v: Option<[f64; 2]>) -> [f64; 2] {
     v.unwrap_or([f64::NAN; 2])
 }
 
-/// Joins per-case checks: all must hold; `None` if no case applied.
-fn combine(parts: Vec<(bool, String)>) -> Option<(bool, String)> {
+/// Joins per-case checks: all must hold, the worst margin counts; `None` if no case applied.
+fn combine(parts: Vec<Part>) -> Option<Part> {
     (!parts.is_empty()).then(|| {
         let ok = parts.iter().all(|p| p.0);
+        // NaN (a figure the run never reached) is the worst of all.
+        let margin = parts
+            .iter()
+            .map(|p| if p.2.is_nan() { f64::INFINITY } else { p.2 })
+            .fold(f64::NEG_INFINITY, f64::max);
         (
             ok,
             parts
@@ -281,6 +311,7 @@ fn combine(parts: Vec<(bool, String)>) -> Option<(bool, String)> {
                 .map(|p| p.1)
                 .collect::<Vec<_>>()
                 .join("; "),
+            margin,
         )
     })
 }

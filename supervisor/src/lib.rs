@@ -25,3 +25,4 @@ pub mod simulate;
 pub mod stack;
 pub mod stacks;
 pub mod summary;
+pub mod sweep;

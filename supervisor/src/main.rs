@@ -47,6 +47,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             done(&plan.out, args.json, || summary::render(&report))?;
             Ok(ExitCode::from(code))
         }
+        Command::Sweep(args) => {
+            fjstack_supervisor::sweep::run(&args)?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Bench(args) => {
             let config =
                 fjstack_supervisor::cli::load_config(args.config.as_deref(), args.profile)?;

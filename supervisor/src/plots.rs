@@ -329,6 +329,88 @@ pub fn latency(
     })
 }
 
+/// The margins of one criterion over two axes of a sweep (value / limit, below 1 holds), one
+/// cell per pair of values, coloured green below 0.8, amber up to 1, red from 1 on, grey where
+/// not judged; the worst over the sweep's other axes.
+pub fn margin_grid(
+    path: &Path,
+    title: &str,
+    (x_name, xs): (&str, &[String]),
+    (y_name, ys): (&str, &[String]),
+    cells: &[Vec<Option<f64>>],
+) -> Result<(), PlotError> {
+    both(path, (1000, 700), |canvas| {
+        on_canvas!(canvas, |root| margin_grid_on(
+            &root, title, x_name, xs, y_name, ys, cells
+        ))
+    })
+}
+
+fn margin_grid_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    x_name: &str,
+    xs: &[String],
+    y_name: &str,
+    ys: &[String],
+    cells: &[Vec<Option<f64>>],
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (w, h) = root.dim_in_pixel();
+    let (left, top, right, bottom) = (170i32, 70i32, 30i32, 90i32);
+    let (cw, ch) = (
+        (w as i32 - left - right) / xs.len().max(1) as i32,
+        (h as i32 - top - bottom) / ys.len().max(1) as i32,
+    );
+    let text = |size: f64| ("sans-serif", size).into_font().color(&BLACK);
+    root.draw(&Text::new(title.to_owned(), (left, 20), text(22.0)))
+        .map_err(e)?;
+    for (yi, y) in ys.iter().enumerate() {
+        let y0 = top + yi as i32 * ch;
+        root.draw(&Text::new(y.clone(), (20, y0 + ch / 2 - 8), text(16.0)))
+            .map_err(e)?;
+        for (xi, _) in xs.iter().enumerate() {
+            let x0 = left + xi as i32 * cw;
+            let m = cells.get(yi).and_then(|r| r.get(xi)).copied().flatten();
+            let colour = match m {
+                None => RGBColor(200, 200, 200),
+                Some(m) if m < 0.8 => RGBColor(120, 200, 120),
+                Some(m) if m < 1.0 => RGBColor(240, 200, 90),
+                Some(_) => RGBColor(230, 100, 90),
+            };
+            root.draw(&Rectangle::new(
+                [(x0 + 2, y0 + 2), (x0 + cw - 2, y0 + ch - 2)],
+                colour.filled(),
+            ))
+            .map_err(e)?;
+            let label = m.map_or("n/a".to_owned(), |m| format!("{m:.2}"));
+            root.draw(&Text::new(
+                label,
+                (x0 + cw / 2 - 18, y0 + ch / 2 - 8),
+                text(18.0),
+            ))
+            .map_err(e)?;
+        }
+    }
+    for (xi, x) in xs.iter().enumerate() {
+        let x0 = left + xi as i32 * cw;
+        root.draw(&Text::new(
+            x.clone(),
+            (x0 + cw / 2 - 25, h as i32 - bottom + 10),
+            text(16.0),
+        ))
+        .map_err(e)?;
+    }
+    root.draw(&Text::new(
+        format!("{x_name} (across), {y_name} (down); worst value / limit over the other axes"),
+        (left, h as i32 - 40),
+        text(16.0),
+    ))
+    .map_err(e)?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::{log_tick, tick};
