@@ -30,6 +30,147 @@ pub struct Bench {
     pub uds_poll_hop_ns: Hist,
     /// Shared atomic store -> spinning load.
     pub atomic_hop_ns: Hist,
+    /// iceoryx2 publish -> busy-polled receive of a sensor-sample-sized payload (224 B).
+    pub iceoryx2_poll_sample_hop_ns: Hist,
+    /// iceoryx2 blackboard (latest value) write -> busy-polled read of the same 224 B.
+    pub iceoryx2_blackboard_sample_hop_ns: Hist,
+}
+
+/// A payload of a sensor sample's size (224 B), its first word the trip number.
+type Sample = [u64; 28];
+
+/// One-way hop of a 224-byte latest value over iceoryx2's blackboard: each side writes its
+/// own board (a blackboard has one writer) and spins on the other's, as a consumer of the
+/// latest sensor sample would.
+fn iceoryx2_blackboard(id: &str) -> anyhow::Result<HistSummary> {
+    use iceoryx2::prelude::*;
+    let board = |stack: &Stack, name: &str| -> anyhow::Result<_> {
+        let name = ServiceName::new(&format!("fjstack/{id}/bench/{name}"))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        Ok(stack.node().service_builder(&name))
+    };
+    let ready = std::sync::Barrier::new(2);
+    let created = std::sync::Barrier::new(2);
+    std::thread::scope(|s| {
+        let pong = s.spawn(|| -> anyhow::Result<()> {
+            pinned(1);
+            let stack = Stack::join(id, "bench-bbpong")?;
+            let mine = board(&stack, "bb-pong")?
+                .blackboard_creator::<u64>()
+                .add::<Sample>(0, [0; 28])
+                .create()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            created.wait();
+            let theirs = board(&stack, "bb-ping")?
+                .blackboard_opener::<u64>()
+                .open()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let writer = mine
+                .writer_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let out = writer
+                .entry::<Sample>(&0)
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let reader = theirs
+                .reader_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let inp = reader
+                .entry::<Sample>(&0)
+                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            ready.wait();
+            for i in 1..=TRIPS + 10 {
+                while inp.get()[0] != i {
+                    std::hint::spin_loop();
+                }
+                out.update_with_copy([i; 28]);
+            }
+            Ok(())
+        });
+        pinned(0);
+        let stack = Stack::join(id, "bench-bbping")?;
+        let mine = board(&stack, "bb-ping")?
+            .blackboard_creator::<u64>()
+            .add::<Sample>(0, [0; 28])
+            .create()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        created.wait();
+        let theirs = loop {
+            // The other side creates its board at the same time.
+            match board(&stack, "bb-pong")?.blackboard_opener::<u64>().open() {
+                Ok(b) => break b,
+                Err(_) => std::thread::sleep(Duration::from_millis(1)),
+            }
+        };
+        let writer = mine
+            .writer_builder()
+            .create()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let out = writer
+            .entry::<Sample>(&0)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let reader = theirs
+            .reader_builder()
+            .create()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let inp = reader
+            .entry::<Sample>(&0)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        ready.wait();
+        let mut h = LatencyHist::new();
+        for i in 1..=TRIPS + 10 {
+            let t0 = monotonic_ns();
+            out.update_with_copy([i; 28]);
+            while inp.get()[0] != i {
+                std::hint::spin_loop();
+            }
+            if i > 10 {
+                h.record((monotonic_ns() - t0) / 2);
+            }
+        }
+        pong.join().expect("pong thread")?;
+        Ok(h.summary())
+    })
+}
+
+/// The busy-poll hop of [`iceoryx2_poll`] with a 224-byte payload.
+fn iceoryx2_poll_sample(id: &str) -> anyhow::Result<HistSummary> {
+    let ready = std::sync::Barrier::new(2);
+    std::thread::scope(|s| {
+        let pong = s.spawn(|| -> anyhow::Result<()> {
+            pinned(1);
+            let stack = Stack::join(id, "bench-spong")?;
+            let rx = stack.subscriber_newest::<Sample>("bench/sping")?;
+            let tx = stack.publisher::<Sample>("bench/spong")?;
+            ready.wait();
+            for i in 0..TRIPS + 10 {
+                while ports::latest(&rx)?.is_none_or(|v| v[0] != i) {
+                    std::hint::spin_loop();
+                }
+                ports::publish(&tx, [i; 28])?;
+            }
+            Ok(())
+        });
+        pinned(0);
+        let stack = Stack::join(id, "bench-sping")?;
+        let tx = stack.publisher::<Sample>("bench/sping")?;
+        let rx = stack.subscriber_newest::<Sample>("bench/spong")?;
+        ready.wait();
+        let mut h = LatencyHist::new();
+        for i in 0..TRIPS + 10 {
+            let t0 = monotonic_ns();
+            ports::publish(&tx, [i; 28])?;
+            while ports::latest(&rx)?.is_none_or(|v| v[0] != i) {
+                std::hint::spin_loop();
+            }
+            if i >= 10 {
+                h.record((monotonic_ns() - t0) / 2);
+            }
+        }
+        pong.join().expect("pong thread")?;
+        Ok(h.summary())
+    })
 }
 
 /// A summary kept in ns.
@@ -170,12 +311,16 @@ fn uds_poll() -> anyhow::Result<HistSummary> {
 pub fn run(id: &str) -> anyhow::Result<Bench> {
     let poll = iceoryx2_poll(id);
     let event = iceoryx2_event(id);
+    let sample = iceoryx2_poll_sample(id);
+    let board = iceoryx2_blackboard(id);
     ports::remove_stack_files(id);
     Ok(Bench {
         iceoryx2_poll_hop_ns: ns(poll?),
         iceoryx2_event_hop_ns: ns(event?),
         uds_poll_hop_ns: ns(uds_poll()?),
         atomic_hop_ns: ns(floor::atomic_handoff((0, 1), TRIPS).summary()),
+        iceoryx2_poll_sample_hop_ns: ns(sample?),
+        iceoryx2_blackboard_sample_hop_ns: ns(board?),
     })
 }
 
@@ -291,6 +436,14 @@ pub fn execute(config: &Config, out: &std::path::Path) -> anyhow::Result<String>
         ("iceoryx2 event wake-up", &bench.iceoryx2_event_hop_ns),
         ("Unix datagram busy-poll", &bench.uds_poll_hop_ns),
         ("shared atomic (floor)", &bench.atomic_hop_ns),
+        (
+            "iceoryx2 busy-poll, 224 B",
+            &bench.iceoryx2_poll_sample_hop_ns,
+        ),
+        (
+            "iceoryx2 blackboard, 224 B",
+            &bench.iceoryx2_blackboard_sample_hop_ns,
+        ),
     ] {
         let _ = writeln!(
             s,

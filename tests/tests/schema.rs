@@ -13,7 +13,9 @@ fn bench_report() -> Value {
     json!({
         "schema": "fjstack.report.v2", "profile": "default", "clock": "bench",
         "bench": { "iceoryx2_poll_hop_ns": hist(), "iceoryx2_event_hop_ns": hist(),
-                   "uds_poll_hop_ns": hist(), "atomic_hop_ns": hist() },
+                   "uds_poll_hop_ns": hist(), "atomic_hop_ns": hist(),
+                   "iceoryx2_poll_sample_hop_ns": hist(),
+                   "iceoryx2_blackboard_sample_hop_ns": hist() },
         "floor": { "waker_lateness_us": { "plant": hist() },
                    "waker_deadlines": { "plant": { "cycles": 10, "skipped": 1, "misses": 2 } },
                    "handoff_ns": hist() }

@@ -313,6 +313,8 @@ fn bench_measures_every_hop_in_one_run() {
         ("iceoryx2_event_hop_ns", 2_000),
         ("uds_poll_hop_ns", 20_000),
         ("atomic_hop_ns", 20_000),
+        ("iceoryx2_poll_sample_hop_ns", 20_000),
+        ("iceoryx2_blackboard_sample_hop_ns", 20_000),
     ] {
         let h = &r["bench"][key];
         assert_eq!(h["count"].as_u64(), Some(trips), "{key}: {h}");
