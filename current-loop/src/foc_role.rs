@@ -7,9 +7,7 @@
 
 use crate::CurrentLaw;
 use fjstack_contract::frames::Dq;
-use fjstack_contract::messages::{
-    modulation, CurrentSetpoint, Header, RoleId, SensorSample, SwitchCommand,
-};
+use fjstack_contract::messages::{modulation, CurrentSetpoint, SensorSample, SwitchCommand};
 use fjstack_contract::Config;
 use fjstack_foc::{FocCurrent, FocParams};
 
@@ -61,15 +59,8 @@ impl CurrentLaw for FocRole {
             self.foc[j].step(i, r, omega_e, s.theta_e[j]).duty
         });
         self.seq += 1;
-        let origin = sp.map_or(s.header.as_sample(), |c| c.header.origin);
         SwitchCommand {
-            header: Header::new(
-                RoleId::Current,
-                self.seq,
-                s.header.tick,
-                s.header.as_sample(),
-                origin,
-            ),
+            header: crate::command_header(self.seq, s, sp),
             legs: [[0; 3]; 2],
             modulation: modulation::PWM,
             _pad: 0,

@@ -11,8 +11,21 @@ pub use foc_role::FocRole;
 pub use role::CurrentRole;
 pub use smc::{sliding_switch, SlidingModeCurrent};
 
-use fjstack_contract::messages::{CurrentSetpoint, SensorSample, SwitchCommand};
+use fjstack_contract::messages::{CurrentSetpoint, Header, RoleId, SensorSample, SwitchCommand};
 use fjstack_contract::Config;
+
+/// The header of a current law's `seq`-th command, computed from sample `s` behind setpoint
+/// `sp`: its chain origin is the setpoint's (the position loop's sample), or `s` before any.
+pub fn command_header(seq: u64, s: &SensorSample, sp: Option<&CurrentSetpoint>) -> Header {
+    let origin = sp.map_or(s.header.as_sample(), |c| c.header.origin);
+    Header::new(
+        RoleId::Current,
+        seq,
+        s.header.tick,
+        s.header.as_sample(),
+        origin,
+    )
+}
 
 /// A current law as the current-loop process runs it, once per switching period.
 pub trait CurrentLaw {

@@ -2,7 +2,7 @@
 
 use crate::SlidingModeCurrent;
 use fjstack_contract::frames::Dq;
-use fjstack_contract::messages::{CurrentSetpoint, Header, RoleId, SensorSample, SwitchCommand};
+use fjstack_contract::messages::{CurrentSetpoint, SensorSample, SwitchCommand};
 
 /// The sliding-mode current law for both joints, as the current-loop process runs it.
 #[derive(Debug, Clone, Default)]
@@ -33,15 +33,8 @@ impl CurrentRole {
             legs[j] = self.law.step(i, s.theta_e[j], r).to_wire();
         }
         self.seq += 1;
-        let origin = sp.map_or(s.header.as_sample(), |c| c.header.origin);
         SwitchCommand {
-            header: Header::new(
-                RoleId::Current,
-                self.seq,
-                s.header.tick,
-                s.header.as_sample(),
-                origin,
-            ),
+            header: crate::command_header(self.seq, s, sp),
             legs,
             modulation: fjstack_contract::messages::modulation::LEGS,
             _pad: 0,

@@ -2,10 +2,11 @@
 //! events they write, the recorder's wake-up, and how a run is concluded. Both own the robot
 //! and publish `sensors`; they differ in what drives the motors.
 
-use fjstack_contract::messages::{services, EndReason, SensorSample};
+use fjstack_contract::messages::{services, EndReason, RoleId, SensorSample};
 use fjstack_runtime::monotonic_ns;
 use fjstack_runtime::ports::{self, EventListener, EventNotifier};
-use fjstack_runtime::process::{RoleError, RoleProcess};
+use fjstack_runtime::process::{done_id, RoleError, RoleProcess};
+use fjstack_runtime::Schedule;
 use serde::Serialize;
 use std::path::Path;
 use std::time::Duration;
@@ -113,6 +114,58 @@ impl RecorderLink {
             p.check_supervisor(monotonic_ns())?;
         }
         Ok(())
+    }
+}
+
+/// The lockstep wake-ups of the loops, by `tick/<role>`.
+pub struct Wakers {
+    position: EventNotifier,
+    torque: EventNotifier,
+    current: Option<EventNotifier>,
+}
+
+impl Wakers {
+    /// The wake-ups of the position and torque loops, and of the current loop if one runs.
+    pub fn open(p: &RoleProcess, current: bool) -> Result<Self, RoleError> {
+        let tick = |name: &str| p.stack.notifier(&format!("{}/{name}", services::TICK));
+        Ok(Self {
+            position: tick("position-loop")?,
+            torque: tick("torque-loop")?,
+            current: if current {
+                Some(tick("current-loop")?)
+            } else {
+                None
+            },
+        })
+    }
+
+    /// Wakes the loops due at base tick `k` and, every `RECORDER_SYNC_TICKS`, the recorder;
+    /// returns the `done` bits to wait for.
+    pub fn wake_due(
+        &self,
+        k: u64,
+        schedule: &Schedule,
+        recorder: &RecorderLink,
+    ) -> Result<u8, RoleError> {
+        let mut expected = 0u8;
+        if Schedule::due(k, schedule.position) {
+            ports::notify(&self.position, 0)?;
+            expected |= 1 << done_id(RoleId::Position);
+        }
+        if Schedule::due(k, schedule.torque) {
+            ports::notify(&self.torque, 0)?;
+            expected |= 1 << done_id(RoleId::Torque);
+        }
+        if let Some(n) = &self.current {
+            ports::notify(n, 0)?;
+            expected |= 1 << done_id(RoleId::Current);
+        }
+        if k.is_multiple_of(services::RECORDER_SYNC_TICKS)
+            && recorder.wake(services::RECORDER_DRAIN)?
+        {
+            expected |= 1 << services::RECORDER_DONE_ID;
+        }
+        Ok(expected)
     }
 }
 

@@ -6,10 +6,10 @@
 //! falls so far behind that its queues overflow.
 
 use crate::run::{note_refusals, PlantRun, Ports};
-use fjstack_contract::messages::{services, ControlCommand, EndReason, RoleId, SwitchCommand};
-use fjstack_plant::adapter::finite;
+use fjstack_contract::messages::{services, ControlCommand, EndReason, SwitchCommand};
+use fjstack_plant::adapter::{finite, Wakers};
 use fjstack_runtime::ports;
-use fjstack_runtime::process::{done_id, RoleError, RoleProcess};
+use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Schedule};
 use std::time::Duration;
 
@@ -25,10 +25,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
     let config = p.config.clone();
     let controller = p.args.controller;
     let schedule = Schedule::new(&config.rates, controller);
-    let tick = |name: &str| p.stack.notifier(&format!("{}/{name}", services::TICK));
-    let wake_position = tick("position-loop")?;
-    let wake_torque = tick("torque-loop")?;
-    let wake_current = tick("current-loop")?;
+    let wakers = Wakers::open(p, config.runs_current_loop(controller))?;
     let done = &ports.recorder.done;
     if p.wait_for_run()?.is_none() {
         return Ok(EndReason::Stopped);
@@ -42,24 +39,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
         }
         let s = run.plant.sample(k, t);
         p.cycle_io(faults).publish(&ports.sensors, s)?;
-        let mut expected = 0u8;
-        if Schedule::due(k, schedule.position) {
-            ports::notify(&wake_position, 0)?;
-            expected |= 1 << done_id(RoleId::Position);
-        }
-        if Schedule::due(k, schedule.torque) {
-            ports::notify(&wake_torque, 0)?;
-            expected |= 1 << done_id(RoleId::Torque);
-        }
-        if controller.uses_current_loop() {
-            ports::notify(&wake_current, 0)?;
-            expected |= 1 << done_id(RoleId::Current);
-        }
-        if k % services::RECORDER_SYNC_TICKS == 0
-            && ports.recorder.wake(services::RECORDER_DRAIN)?
-        {
-            expected |= 1 << services::RECORDER_DONE_ID;
-        }
+        let expected = wakers.wake_due(k, &schedule, &ports.recorder)?;
         let cmd = match wait_for_tick(p, ports, done, k, expected)? {
             Waited::Command(c) => c,
             Waited::Told(c) => return Ok(told(p, run, c, t)),

@@ -136,41 +136,7 @@ fn iceoryx2_blackboard(id: &str) -> anyhow::Result<HistSummary> {
 
 /// The busy-poll hop of [`iceoryx2_poll`] with a 224-byte payload.
 fn iceoryx2_poll_sample(id: &str) -> anyhow::Result<HistSummary> {
-    let ready = std::sync::Barrier::new(2);
-    std::thread::scope(|s| {
-        let pong = s.spawn(|| -> anyhow::Result<()> {
-            pinned(1);
-            let stack = Stack::join(id, "bench-spong")?;
-            let rx = stack.subscriber_newest::<Sample>("bench/sping")?;
-            let tx = stack.publisher::<Sample>("bench/spong")?;
-            ready.wait();
-            for i in 0..TRIPS + 10 {
-                while ports::latest(&rx)?.is_none_or(|v| v[0] != i) {
-                    std::hint::spin_loop();
-                }
-                ports::publish(&tx, [i; 28])?;
-            }
-            Ok(())
-        });
-        pinned(0);
-        let stack = Stack::join(id, "bench-sping")?;
-        let tx = stack.publisher::<Sample>("bench/sping")?;
-        let rx = stack.subscriber_newest::<Sample>("bench/spong")?;
-        ready.wait();
-        let mut h = LatencyHist::new();
-        for i in 0..TRIPS + 10 {
-            let t0 = monotonic_ns();
-            ports::publish(&tx, [i; 28])?;
-            while ports::latest(&rx)?.is_none_or(|v| v[0] != i) {
-                std::hint::spin_loop();
-            }
-            if i >= 10 {
-                h.record((monotonic_ns() - t0) / 2);
-            }
-        }
-        pong.join().expect("pong thread")?;
-        Ok(h.summary())
-    })
+    poll_hop(id, "s", |i| [i; 28], |v: &Sample| v[0])
 }
 
 /// A summary kept in ns.
@@ -191,50 +157,54 @@ fn pinned(cpu: usize) {
 }
 
 fn iceoryx2_poll(id: &str) -> anyhow::Result<HistSummary> {
-    let pong_id = id.to_owned();
+    poll_hop(id, "", |i| i, |v| *v)
+}
+
+/// The busy-poll hop of a payload `T` made by `make` from the trip number, which `key` reads
+/// back; each side keeps the newest sample only, as a loop does.
+fn poll_hop<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend + Send + 'static>(
+    id: &str,
+    tag: &str,
+    make: impl Fn(u64) -> T + Sync,
+    key: impl Fn(&T) -> u64 + Sync,
+) -> anyhow::Result<HistSummary> {
+    let (ping, pong) = (format!("bench/{tag}ping"), format!("bench/{tag}pong"));
     let ready = std::sync::Barrier::new(2);
+    let seen = |rx: &ports::Sub<T>, i: u64| -> anyhow::Result<bool> {
+        Ok(ports::latest(rx)?.is_some_and(|v| key(&v) == i))
+    };
     std::thread::scope(|s| {
-        let pong = s.spawn(|| -> anyhow::Result<()> {
+        let pong_thread = s.spawn(|| -> anyhow::Result<()> {
             pinned(1);
-            let stack = Stack::join(&pong_id, "bench-pong")?;
-            let rx = stack.subscriber::<u64>("bench/ping")?;
-            let tx = stack.publisher::<u64>("bench/pong")?;
+            let stack = Stack::join(id, &format!("bench-{tag}pong"))?;
+            let rx = stack.subscriber_newest::<T>(&ping)?;
+            let tx = stack.publisher::<T>(&pong)?;
             ready.wait();
             for i in 0..TRIPS + 10 {
-                loop {
-                    if let Some(v) = ports::latest(&rx)? {
-                        if v == i {
-                            break;
-                        }
-                    }
+                while !seen(&rx, i)? {
                     std::hint::spin_loop();
                 }
-                ports::publish(&tx, i)?;
+                ports::publish(&tx, make(i))?;
             }
             Ok(())
         });
         pinned(0);
-        let stack = Stack::join(id, "bench-ping")?;
-        let tx = stack.publisher::<u64>("bench/ping")?;
-        let rx = stack.subscriber::<u64>("bench/pong")?;
+        let stack = Stack::join(id, &format!("bench-{tag}ping"))?;
+        let tx = stack.publisher::<T>(&ping)?;
+        let rx = stack.subscriber_newest::<T>(&pong)?;
         ready.wait();
         let mut h = LatencyHist::new();
         for i in 0..TRIPS + 10 {
             let t0 = monotonic_ns();
-            ports::publish(&tx, i)?;
-            loop {
-                if let Some(v) = ports::latest(&rx)? {
-                    if v == i {
-                        break;
-                    }
-                }
+            ports::publish(&tx, make(i))?;
+            while !seen(&rx, i)? {
                 std::hint::spin_loop();
             }
             if i >= 10 {
                 h.record((monotonic_ns() - t0) / 2);
             }
         }
-        pong.join().expect("pong thread")?;
+        pong_thread.join().expect("pong thread")?;
         Ok(h.summary())
     })
 }

@@ -3,10 +3,10 @@
 //! it takes the current setpoint visible at k and runs one switching period.
 
 use crate::run::{told, DriveRun, Ports};
-use fjstack_contract::messages::{services, ControlCommand, CurrentSetpoint, EndReason, RoleId};
-use fjstack_plant::adapter::finite;
+use fjstack_contract::messages::{services, ControlCommand, CurrentSetpoint, EndReason};
+use fjstack_plant::adapter::{finite, Wakers};
 use fjstack_runtime::ports::{self, EventListener};
-use fjstack_runtime::process::{done_id, RoleError, RoleProcess};
+use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Mailbox, Schedule};
 use std::time::Duration;
 
@@ -17,9 +17,7 @@ pub fn run(
 ) -> Result<EndReason, RoleError> {
     let config = p.config.clone();
     let schedule = Schedule::new(&config.rates, p.args.controller);
-    let tick = |name: &str| p.stack.notifier(&format!("{}/{name}", services::TICK));
-    let wake_position = tick("position-loop")?;
-    let wake_torque = tick("torque-loop")?;
+    let wakers = Wakers::open(p, false)?;
     if p.wait_for_run()?.is_none() {
         return Ok(EndReason::Stopped);
     }
@@ -33,20 +31,7 @@ pub fn run(
         }
         let s = run.drive.sample(k, t);
         p.cycle_io(faults).publish(&ports.sensors, s)?;
-        let mut expected = 0u8;
-        if Schedule::due(k, schedule.position) {
-            ports::notify(&wake_position, 0)?;
-            expected |= 1 << done_id(RoleId::Position);
-        }
-        if Schedule::due(k, schedule.torque) {
-            ports::notify(&wake_torque, 0)?;
-            expected |= 1 << done_id(RoleId::Torque);
-        }
-        if k % services::RECORDER_SYNC_TICKS == 0
-            && ports.recorder.wake(services::RECORDER_DRAIN)?
-        {
-            expected |= 1 << services::RECORDER_DONE_ID;
-        }
+        let expected = wakers.wake_due(k, &schedule, &ports.recorder)?;
         if let Some(c) = wait_done(p, &ports.recorder.done, expected)? {
             return Ok(told(p, run, c, t));
         }
