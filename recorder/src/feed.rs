@@ -191,7 +191,8 @@ impl Feed {
         if let (Some(last), true) = (self.last_tick, self.counts[SENSORS].missed > missed) {
             // Samples were lost between the previous one and this: the telemetry rows that
             // fell due in between (multiples of `every` in (last, tick)) are lost with them.
-            self.missed_rows += tick.saturating_sub(1) / self.every - last / self.every;
+            self.missed_rows +=
+                (tick.saturating_sub(1) / self.every).saturating_sub(last / self.every);
         }
         self.last_tick = Some(tick);
         self.newest_sensor = Some((s.t, s.header.stamp_ns));
