@@ -117,6 +117,25 @@ impl RecorderLink {
     }
 }
 
+/// The end of a real-time cycle of the plant or the drive, after its sample went out: the
+/// supervisor's heartbeat, the statistics once every `stats_every` cycles, then the deadline
+/// check, last, so that the statistics count against the deadline too.
+pub fn end_of_cycle(
+    p: &mut RoleProcess,
+    wake: &fjstack_runtime::Wake,
+    period_ns: u64,
+    stats_every: u64,
+) -> Result<(), RoleError> {
+    p.check_supervisor(wake.woke_ns)?;
+    if p.stats.cycles.is_multiple_of(stats_every) {
+        p.send_stats(false)?;
+    }
+    if monotonic_ns() > wake.deadline_ns + period_ns {
+        p.stats.deadline_misses += 1;
+    }
+    Ok(())
+}
+
 /// The lockstep wake-ups of the loops, by `tick/<role>`.
 pub struct Wakers {
     position: EventNotifier,

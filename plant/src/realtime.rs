@@ -8,7 +8,7 @@ use crate::live::LivePlant;
 use crate::lockstep::told;
 use crate::run::{note_refusals, PlantRun, Ports};
 use fjstack_contract::messages::{hist, services, EndReason};
-use fjstack_plant::adapter::finite;
+use fjstack_plant::adapter::{end_of_cycle, finite};
 use fjstack_runtime::ports;
 use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Periodic};
@@ -91,14 +91,7 @@ pub fn run(p: &mut RoleProcess, ports: &Ports, run: &mut PlantRun) -> Result<End
             run.plant = live.plant.clone();
             break told(p, run, c, traj_s(monotonic_ns()));
         }
-        p.check_supervisor(wake.woke_ns)?;
-        if p.stats.cycles.is_multiple_of(stats_every) {
-            p.send_stats(false)?;
-        }
-        // Last, so that the statistics sent once a second count against the deadline too.
-        if monotonic_ns() > wake.deadline_ns + period_ns {
-            p.stats.deadline_misses += 1;
-        }
+        end_of_cycle(p, &wake, period_ns, stats_every)?;
     };
     p.end_hot_path();
     // The recorder takes what is queued before the plant says it is done.

@@ -39,46 +39,57 @@ pub struct Bench {
 /// A payload of a sensor sample's size (224 B), its first word the trip number.
 type Sample = [u64; 28];
 
+/// This side's blackboard `mine` (created here, one writer) and the other side's `theirs`
+/// (opened once the other side has created it), as a writer and a reader.
+fn boards(
+    stack: &Stack,
+    id: &str,
+    mine: &str,
+    theirs: &str,
+) -> anyhow::Result<(
+    iceoryx2::port::writer::Writer<iceoryx2::prelude::ipc::Service, u64>,
+    iceoryx2::port::reader::Reader<iceoryx2::prelude::ipc::Service, u64>,
+)> {
+    use iceoryx2::prelude::*;
+    let fail = |e: &dyn std::fmt::Debug| anyhow::anyhow!("blackboard: {e:?}");
+    let name = |n: &str| ServiceName::new(&format!("fjstack/{id}/bench/{n}")).map_err(|e| fail(&e));
+    let mine = stack
+        .node()
+        .service_builder(&name(mine)?)
+        .blackboard_creator::<u64>()
+        .add::<Sample>(0, [0; 28])
+        .create()
+        .map_err(|e| fail(&e))?;
+    let theirs = loop {
+        match stack
+            .node()
+            .service_builder(&name(theirs)?)
+            .blackboard_opener::<u64>()
+            .open()
+        {
+            Ok(b) => break b,
+            Err(_) => std::thread::sleep(Duration::from_millis(1)),
+        }
+    };
+    Ok((
+        mine.writer_builder().create().map_err(|e| fail(&e))?,
+        theirs.reader_builder().create().map_err(|e| fail(&e))?,
+    ))
+}
+
 /// One-way hop of a 224-byte latest value over iceoryx2's blackboard: each side writes its
 /// own board (a blackboard has one writer) and spins on the other's, as a consumer of the
 /// latest sensor sample would.
 fn iceoryx2_blackboard(id: &str) -> anyhow::Result<HistSummary> {
-    use iceoryx2::prelude::*;
-    let board = |stack: &Stack, name: &str| -> anyhow::Result<_> {
-        let name = ServiceName::new(&format!("fjstack/{id}/bench/{name}"))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        Ok(stack.node().service_builder(&name))
-    };
+    let fail = |e: &dyn std::fmt::Debug| anyhow::anyhow!("blackboard entry: {e:?}");
     let ready = std::sync::Barrier::new(2);
-    let created = std::sync::Barrier::new(2);
     std::thread::scope(|s| {
         let pong = s.spawn(|| -> anyhow::Result<()> {
             pinned(1);
             let stack = Stack::join(id, "bench-bbpong")?;
-            let mine = board(&stack, "bb-pong")?
-                .blackboard_creator::<u64>()
-                .add::<Sample>(0, [0; 28])
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            created.wait();
-            let theirs = board(&stack, "bb-ping")?
-                .blackboard_opener::<u64>()
-                .open()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let writer = mine
-                .writer_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let out = writer
-                .entry::<Sample>(&0)
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let reader = theirs
-                .reader_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-            let inp = reader
-                .entry::<Sample>(&0)
-                .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let (writer, reader) = boards(&stack, id, "bb-pong", "bb-ping")?;
+            let out = writer.entry::<Sample>(&0).map_err(|e| fail(&e))?;
+            let inp = reader.entry::<Sample>(&0).map_err(|e| fail(&e))?;
             ready.wait();
             for i in 1..=TRIPS + 10 {
                 while inp.get()[0] != i {
@@ -90,33 +101,9 @@ fn iceoryx2_blackboard(id: &str) -> anyhow::Result<HistSummary> {
         });
         pinned(0);
         let stack = Stack::join(id, "bench-bbping")?;
-        let mine = board(&stack, "bb-ping")?
-            .blackboard_creator::<u64>()
-            .add::<Sample>(0, [0; 28])
-            .create()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        created.wait();
-        let theirs = loop {
-            // The other side creates its board at the same time.
-            match board(&stack, "bb-pong")?.blackboard_opener::<u64>().open() {
-                Ok(b) => break b,
-                Err(_) => std::thread::sleep(Duration::from_millis(1)),
-            }
-        };
-        let writer = mine
-            .writer_builder()
-            .create()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let out = writer
-            .entry::<Sample>(&0)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let reader = theirs
-            .reader_builder()
-            .create()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let inp = reader
-            .entry::<Sample>(&0)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let (writer, reader) = boards(&stack, id, "bb-ping", "bb-pong")?;
+        let out = writer.entry::<Sample>(&0).map_err(|e| fail(&e))?;
+        let inp = reader.entry::<Sample>(&0).map_err(|e| fail(&e))?;
         ready.wait();
         let mut h = LatencyHist::new();
         for i in 1..=TRIPS + 10 {

@@ -7,7 +7,7 @@
 
 use crate::run::{told, DriveRun, Ports, SETPOINT_QUEUE};
 use fjstack_contract::messages::{hist, services, CurrentSetpoint, EndReason};
-use fjstack_plant::adapter::finite;
+use fjstack_plant::adapter::{end_of_cycle, finite};
 use fjstack_runtime::ports;
 use fjstack_runtime::process::{RoleError, RoleProcess};
 use fjstack_runtime::{monotonic_ns, Periodic};
@@ -111,13 +111,7 @@ pub fn run(
         if let Some(c) = p.told_to_stop()? {
             break told(p, run, c, traj_s(monotonic_ns()));
         }
-        p.check_supervisor(wake.woke_ns)?;
-        if p.stats.cycles.is_multiple_of(stats_every) {
-            p.send_stats(false)?;
-        }
-        if monotonic_ns() > wake.deadline_ns + period_ns {
-            p.stats.deadline_misses += 1;
-        }
+        end_of_cycle(p, &wake, period_ns, stats_every)?;
     };
     p.end_hot_path();
     ports.recorder.sync(
